@@ -1,0 +1,22 @@
+//! # saw-controllers
+//!
+//! Virtual fixtures for robot control by constrained optimization, on top of
+//! [`nmr_control_optimizer`]: the robot's [`State`] (joint states, kinematics, sensors), the [`Fixture`]
+//! trait and the original's data model, the fail-safe per-cycle controller, and a library of ready fixtures.
+//! A re-creation of JHU's sawControllers / sawConstraintController.
+
+pub mod fixtures;
+pub mod geometry;
+pub mod state;
+pub mod vf;
+
+mod error;
+
+pub use error::Error;
+pub use state::{
+    JointState, JointStateId, Kinematics, KinematicsId, KinematicsSource, SensorId, SensorValue,
+    State,
+};
+pub use vf::{Context, Fixture, Mode};
+
+pub use nmr_control_optimizer::{Block, BlockSize, Rows};

@@ -1,0 +1,173 @@
+//! [`State`]: the robot's joint states, kinematics and sensors, keyed by name, updated in place every cycle.
+
+use nalgebra::Isometry3;
+
+use super::{JointState, Kinematics, KinematicsSource, SensorValue};
+use crate::Error;
+
+/// Handle of a kinematics in a [`State`] (resolve names once, index every cycle).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct KinematicsId(pub(crate) usize);
+/// Handle of a joint state in a [`State`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct JointStateId(pub(crate) usize);
+/// Handle of a sensor in a [`State`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct SensorId(pub(crate) usize);
+
+/// The store of named state. Adding is set-up (may allocate); reading and updating through ids is not.
+#[derive(Debug, Clone, Default)]
+pub struct State {
+    joint_states: Vec<JointState>,
+    kinematics: Vec<Kinematics>,
+    sensors: Vec<SensorValue>,
+}
+
+impl State {
+    /// An empty store.
+    pub fn new() -> Self {
+        State::default()
+    }
+
+    /// Adds a joint state (its name must be new).
+    pub fn add_joint_state(&mut self, js: JointState) -> Result<JointStateId, Error> {
+        if self.joint_states.iter().any(|j| j.name == js.name) {
+            return Err(Error::DuplicateName {
+                kind: "joint state",
+                name: js.name,
+            });
+        }
+        self.joint_states.push(js);
+        Ok(JointStateId(self.joint_states.len() - 1))
+    }
+
+    /// Adds a kinematics (its name must be new; its joint state and, for an offset, its base must exist).
+    pub fn add_kinematics(&mut self, kin: Kinematics) -> Result<KinematicsId, Error> {
+        if self.kinematics.iter().any(|k| k.name == kin.name) {
+            return Err(Error::DuplicateName {
+                kind: "kinematics",
+                name: kin.name,
+            });
+        }
+        self.joint_state_id(&kin.joint_state)?;
+        if let KinematicsSource::Offset { base, .. } = &kin.source {
+            self.kinematics_id(base)?;
+        }
+        self.kinematics.push(kin);
+        let id = KinematicsId(self.kinematics.len() - 1);
+        self.update_offsets();
+        Ok(id)
+    }
+
+    /// Adds a kinematics rigidly attached to `base` (a tool tip on the flange): frame = base.frame * offset.
+    pub fn add_offset_kinematics(
+        &mut self,
+        name: impl Into<String>,
+        base: &str,
+        offset: Isometry3<f64>,
+    ) -> Result<KinematicsId, Error> {
+        let b = self.kinematics_id(base)?;
+        let base_kin = &self.kinematics[b.0];
+        let mut k = Kinematics::new(name, base_kin.joint_state.clone(), base_kin.num_joints());
+        k.source = KinematicsSource::Offset {
+            base: base.to_string(),
+            offset,
+        };
+        self.add_kinematics(k)
+    }
+
+    /// Adds a sensor (its name must be new).
+    pub fn add_sensor(&mut self, s: SensorValue) -> Result<SensorId, Error> {
+        if self.sensors.iter().any(|x| x.name == s.name) {
+            return Err(Error::DuplicateName {
+                kind: "sensor",
+                name: s.name,
+            });
+        }
+        self.sensors.push(s);
+        Ok(SensorId(self.sensors.len() - 1))
+    }
+
+    /// The id of a kinematics by name.
+    pub fn kinematics_id(&self, name: &str) -> Result<KinematicsId, Error> {
+        self.kinematics
+            .iter()
+            .position(|k| k.name == name)
+            .map(KinematicsId)
+            .ok_or_else(|| Error::UnknownKinematics(name.to_string()))
+    }
+
+    /// The id of a joint state by name.
+    pub fn joint_state_id(&self, name: &str) -> Result<JointStateId, Error> {
+        self.joint_states
+            .iter()
+            .position(|k| k.name == name)
+            .map(JointStateId)
+            .ok_or_else(|| Error::UnknownJointState(name.to_string()))
+    }
+
+    /// The id of a sensor by name.
+    pub fn sensor_id(&self, name: &str) -> Result<SensorId, Error> {
+        self.sensors
+            .iter()
+            .position(|k| k.name == name)
+            .map(SensorId)
+            .ok_or_else(|| Error::UnknownSensor(name.to_string()))
+    }
+
+    /// A kinematics by id.
+    pub fn kinematics(&self, id: KinematicsId) -> &Kinematics {
+        &self.kinematics[id.0]
+    }
+
+    /// A kinematics by id, to update in place.
+    pub fn kinematics_mut(&mut self, id: KinematicsId) -> &mut Kinematics {
+        &mut self.kinematics[id.0]
+    }
+
+    /// A joint state by id.
+    pub fn joint_state(&self, id: JointStateId) -> &JointState {
+        &self.joint_states[id.0]
+    }
+
+    /// A joint state by id, to update in place.
+    pub fn joint_state_mut(&mut self, id: JointStateId) -> &mut JointState {
+        &mut self.joint_states[id.0]
+    }
+
+    /// The joint state a kinematics' Jacobian belongs to.
+    pub fn joint_state_of(&self, id: KinematicsId) -> Option<&JointState> {
+        let name = &self.kinematics[id.0].joint_state;
+        self.joint_states.iter().find(|j| &j.name == name)
+    }
+
+    /// A sensor by id.
+    pub fn sensor(&self, id: SensorId) -> &SensorValue {
+        &self.sensors[id.0]
+    }
+
+    /// A sensor by id, to update in place.
+    pub fn sensor_mut(&mut self, id: SensorId) -> &mut SensorValue {
+        &mut self.sensors[id.0]
+    }
+
+    /// All kinematics, in insertion order.
+    pub fn all_kinematics(&self) -> &[Kinematics] {
+        &self.kinematics
+    }
+
+    /// Recomputes every offset kinematics from its base, in insertion order (a base is always added before
+    /// its offsets). No allocation once the Jacobians have their size.
+    pub fn update_offsets(&mut self) {
+        for i in 0..self.kinematics.len() {
+            let (done, rest) = self.kinematics.split_at_mut(i);
+            let k = &mut rest[0];
+            if let KinematicsSource::Offset { base, offset } = &k.source {
+                let offset = *offset;
+                if let Some(b) = done.iter().find(|b| &b.name == base) {
+                    k.set_from_base(b, &offset);
+                }
+            }
+        }
+    }
+}

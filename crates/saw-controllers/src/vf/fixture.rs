@@ -1,0 +1,55 @@
+//! The [`Fixture`] trait: what every virtual fixture implements (the original's `osaVFData::UpdateData`),
+//! and the [`Context`] of one cycle.
+
+use nmr_control_optimizer::{Block, BlockSize};
+
+use crate::{Error, State};
+
+/// What x means: the units of the command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mode {
+    /// x is a joint position increment for this cycle (rad or m per cycle); upstream's JPOS.
+    #[default]
+    JointIncrement,
+    /// x is a joint velocity (rad/s or m/s), held for dt; upstream's JVEL.
+    JointVelocity,
+}
+
+/// What a fixture sees during one cycle's filling pass.
+#[derive(Debug, Clone, Copy)]
+pub struct Context<'a> {
+    /// The state, already updated for this cycle (offsets recomputed).
+    pub state: &'a State,
+    /// What x means.
+    pub mode: Mode,
+    /// The cycle's period in seconds (> 0).
+    pub dt: f64,
+}
+
+impl Context<'_> {
+    /// The factor that turns x into this cycle's joint increment: dq = increment_scale() * x, i.e. 1 in
+    /// [`Mode::JointIncrement`] and dt in [`Mode::JointVelocity`]. This is the one place dt enters the rows:
+    /// a fixture states its rows in terms of dq (geometry) and multiplies its x coefficients by this.
+    pub fn increment_scale(&self) -> f64 {
+        match self.mode {
+            Mode::JointIncrement => 1.0,
+            Mode::JointVelocity => self.dt,
+        }
+    }
+}
+
+/// A virtual fixture: it sizes its block from the state, then fills it every cycle.
+///
+/// A fixture keeps its parameters and the ids its names resolved to; everything else arrives in the
+/// arguments. `size` and `update_data` run every cycle and must not allocate.
+pub trait Fixture: Send {
+    /// Resolves the fixture's kinematics and sensor names against the state, once (and again whenever the
+    /// fixture is added to a controller). The error names what is missing.
+    fn initialize(&mut self, state: &State) -> Result<(), Error>;
+
+    /// The rows and slacks this fixture needs this cycle (upstream's ComputeConstraintSize + ReserveSpace).
+    fn size(&self, state: &State) -> BlockSize;
+
+    /// Fills the fixture's block (every entry is zero on entry). Upstream's UpdateData / FillInTableauRefs.
+    fn update_data(&mut self, ctx: &Context<'_>, block: &mut Block<'_>) -> Result<(), Error>;
+}
