@@ -104,3 +104,24 @@ pub fn gradient(f: impl Fn(&[f64]) -> f64, q: &[f64], h: f64) -> Vec<f64> {
         })
         .collect()
 }
+
+/// One cycle of the tableau protocol over `fixtures`, without the controller: reset, reserve, allocate,
+/// reset, fill each fixture's block in order, solve. Returns the solution (x = [dq or velocity; slacks]).
+pub fn run_cycle(
+    optimizer: &mut nmr_control_optimizer::ControlOptimizer,
+    fixtures: &mut [&mut dyn saw_controllers::Fixture],
+    ctx: &saw_controllers::Context<'_>,
+) -> Result<nmr_control_optimizer::Solution, saw_controllers::Error> {
+    optimizer.reset_indices();
+    for f in fixtures.iter() {
+        optimizer.reserve_space(f.size(ctx.state));
+    }
+    optimizer.allocate();
+    optimizer.reset_indices();
+    for f in fixtures.iter_mut() {
+        let size = f.size(ctx.state);
+        let mut block = optimizer.block(size)?;
+        f.update_data(ctx, &mut block)?;
+    }
+    Ok(optimizer.solve()?.clone())
+}
