@@ -1,10 +1,345 @@
-//! The Clarabel backend: the same problem as a conic program. (Being written.)
+//! The Clarabel backend: the same problem as a conic program, solved by Clarabel's interior-point method.
+//!
+//! It is the cross-check of the native solver and the fallback for large problems; it allocates on every
+//! solve (it is not the real-time path).
+//!
+//! # The conic program
+//!
+//! ```text
+//! minimise   1/2 z^T P z + q^T z,   P = C^T C (upper triangle, every entry stored),  q = -C^T d
+//! subject to E z + s = f,           s in the zero cone
+//!            -A z + s = -b,         s >= 0            (A z >= b)
+//!            -z_j + s = -lower_j,   s >= 0            (finite lower bounds only)
+//!             z_j + s = upper_j,    s >= 0            (finite upper bounds only)
+//! ```
+//!
+//! Clarabel's stationarity P z + q + K^T y = 0 (K the stacked constraint matrix, y its duals) becomes the
+//! crate's convention C^T (C z - d) = A^T lambda + E^T mu + nu with lambda = y_A, mu = -y_E,
+//! nu = y_lower - y_upper.
+//!
+//! # Minimum norm
+//!
+//! When C is rank deficient the optimal z is not unique; the crate's contract is the minimum-norm one. A
+//! second Clarabel solve minimises 1/2 ||z||^2 over the optimal set {z feasible : V_r^T z = V_r^T z*}
+//! (C = U_r S_r V_r^T, a thin SVD truncated at `Settings::rank_tolerance`), which is exactly the optimal set
+//! since C z is unique at the optimum. Its answer replaces z* only when it is no worse (objective and
+//! feasibility); the multipliers of the first solve stay (for a convex QP any dual optimum is complementary to
+//! any primal optimum). A problem with no objective rows is solved by the second stage alone.
+//!
+//! # Contradictions
+//!
+//! The equalities are checked first with a least-squares solve (thin SVD of E): when E z = f is inconsistent,
+//! f is replaced by its projection onto range(E), so that z minimises ||E z - f|| first (as LSEI's MODE 1),
+//! and the status becomes [`Status::ContradictoryEqualities`] or, when the rest is still infeasible,
+//! [`Status::ContradictoryBoth`]. The equality rows with a nonzero residual form their certificate
+//! (E^T r = 0, f^T r > 0).
+//!
+//! # Status mapping
+//!
+//! - `Solved` -> [`Status::Optimal`].
+//! - `AlmostSolved` -> [`Status::Optimal`] only when the point's normalised constraint violation is below
+//!   1e-7 and its stationarity residual ||C^T (C z - d) - A^T lambda - E^T mu - nu||_inf is below 1e-7 times
+//!   the scale of the data; otherwise [`Status::IterationLimit`].
+//! - `PrimalInfeasible`, `AlmostPrimalInfeasible` -> [`Status::ContradictoryInequalities`] (x zero);
+//!   `conflicting` holds the rows whose certificate dual is clearly positive (see `certificate`).
+//! - everything else (`MaxIterations`, `MaxTime`, numerical trouble; `DualInfeasible` cannot happen since the
+//!   objective is bounded below) -> [`Status::IterationLimit`] with the last iterate.
+//!
+//! x is never NaN: a non-finite iterate is replaced by zero with [`Status::IterationLimit`].
 
-use crate::{Error, ProblemRef, Settings, Solution};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
+    ZeroConeT,
+};
+use faer::{Col, Mat, MatRef};
 
-/// Clarabel's workspace.
+use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
+
+/// Largest number of Clarabel iterations per solve (Settings::max_iterations counts active-set changes; an
+/// interior-point method converges in tens of iterations or not at all).
+const MAX_CLARABEL_ITERATIONS: usize = 200;
+
+/// Relative threshold on a dual of the infeasibility certificate for its row to be named.
+const CERTIFICATE_TOLERANCE: f64 = 1e-7;
+
+/// A row counts as active when its normalised slack is below this.
+const ACTIVE_TOLERANCE: f64 = 1e-7;
+
+/// Acceptance threshold of an `AlmostSolved` answer (violation and relative stationarity).
+const ALMOST_TOLERANCE: f64 = 1e-7;
+
+/// Clarabel's workspace. Clarabel's solver object is rebuilt on every solve (it is the cross-check, not the
+/// real-time path), so the workspace holds nothing between solves.
 #[derive(Debug, Default)]
 pub struct ClarabelSolver {}
+
+/// The objective of one Clarabel solve.
+enum Objective<'a> {
+    /// 1/2 ||C z - d||^2.
+    LeastSquares(MatRef<'a, f64>, &'a [f64]),
+    /// 1/2 ||z||^2.
+    MinNorm,
+}
+
+/// What one Clarabel solve returned.
+struct Outcome {
+    status: SolverStatus,
+    x: Vec<f64>,
+    /// Duals, in the order E rows, extra equality rows, A rows, lower-bound rows, upper-bound rows.
+    z: Vec<f64>,
+    iterations: usize,
+}
+
+/// The stacked constraint rows of one solve: the problem's plus optional extra equality rows.
+struct Rows<'a> {
+    p: ProblemRef<'a>,
+    f: &'a [f64],
+    extra: Option<(MatRef<'a, f64>, &'a [f64])>,
+}
+
+impl Rows<'_> {
+    fn extra_rows(&self) -> usize {
+        self.extra.map_or(0, |(m, _)| m.nrows())
+    }
+}
+
+fn col_to_vec(c: faer::ColRef<'_, f64>) -> Vec<f64> {
+    (0..c.nrows()).map(|i| c[i]).collect()
+}
+
+/// Builds the conic program and runs Clarabel.
+fn run(obj: Objective<'_>, rows: &Rows<'_>, s: &Settings) -> Result<Outcome, Error> {
+    let p = rows.p;
+    let n = p.num_vars();
+    let me = p.e.nrows();
+    let mx = rows.extra_rows();
+    let ma = p.a.nrows();
+    let lower_idx: Vec<usize> = (0..n).filter(|&j| p.lower[j].is_finite()).collect();
+    let upper_idx: Vec<usize> = (0..n).filter(|&j| p.upper[j].is_finite()).collect();
+    let (nl, nu) = (lower_idx.len(), upper_idx.len());
+    let m = me + mx + ma + nl + nu;
+
+    // P (upper triangle, dense pattern) and q.
+    let mut pcol = Vec::with_capacity(n + 1);
+    let mut prow = Vec::with_capacity(n * (n + 1) / 2);
+    let mut pval = Vec::with_capacity(n * (n + 1) / 2);
+    let mut q = vec![0.0; n];
+    pcol.push(0);
+    match obj {
+        Objective::LeastSquares(c, d) => {
+            for j in 0..n {
+                for i in 0..=j {
+                    let mut v = 0.0;
+                    for k in 0..c.nrows() {
+                        v += c[(k, i)] * c[(k, j)];
+                    }
+                    prow.push(i);
+                    pval.push(v);
+                }
+                pcol.push(prow.len());
+                let mut v = 0.0;
+                for k in 0..c.nrows() {
+                    v += c[(k, j)] * d[k];
+                }
+                q[j] = -v;
+            }
+        }
+        Objective::MinNorm => {
+            for j in 0..n {
+                for i in 0..=j {
+                    prow.push(i);
+                    pval.push(if i == j { 1.0 } else { 0.0 });
+                }
+                pcol.push(prow.len());
+            }
+        }
+    }
+    let pm = CscMatrix::new(n, n, pcol, prow, pval);
+
+    // The constraint matrix, column by column (rows sorted within each column).
+    let mut acol = Vec::with_capacity(n + 1);
+    let mut arow = Vec::with_capacity(n * (me + mx + ma) + nl + nu);
+    let mut aval = Vec::with_capacity(n * (me + mx + ma) + nl + nu);
+    acol.push(0);
+    let mut lower_row = vec![usize::MAX; n];
+    let mut upper_row = vec![usize::MAX; n];
+    for (k, &j) in lower_idx.iter().enumerate() {
+        lower_row[j] = me + mx + ma + k;
+    }
+    for (k, &j) in upper_idx.iter().enumerate() {
+        upper_row[j] = me + mx + ma + nl + k;
+    }
+    for j in 0..n {
+        for i in 0..me {
+            arow.push(i);
+            aval.push(p.e[(i, j)]);
+        }
+        if let Some((x, _)) = rows.extra {
+            for i in 0..mx {
+                arow.push(me + i);
+                aval.push(x[(i, j)]);
+            }
+        }
+        for i in 0..ma {
+            arow.push(me + mx + i);
+            aval.push(-p.a[(i, j)]);
+        }
+        if lower_row[j] != usize::MAX {
+            arow.push(lower_row[j]);
+            aval.push(-1.0);
+        }
+        if upper_row[j] != usize::MAX {
+            arow.push(upper_row[j]);
+            aval.push(1.0);
+        }
+        acol.push(arow.len());
+    }
+    let am = CscMatrix::new(m, n, acol, arow, aval);
+
+    let mut b = Vec::with_capacity(m);
+    b.extend_from_slice(rows.f);
+    if let Some((_, rhs)) = rows.extra {
+        b.extend_from_slice(rhs);
+    }
+    b.extend((0..ma).map(|i| -p.b[i]));
+    b.extend(lower_idx.iter().map(|&j| -p.lower[j]));
+    b.extend(upper_idx.iter().map(|&j| p.upper[j]));
+
+    let mut cones = Vec::with_capacity(2);
+    if me + mx > 0 {
+        cones.push(ZeroConeT(me + mx));
+    }
+    if ma + nl + nu > 0 {
+        cones.push(NonnegativeConeT(ma + nl + nu));
+    }
+    let cones: Vec<SupportedConeT<f64>> = cones;
+
+    let tol = s.clarabel_tolerance;
+    let settings = DefaultSettings::<f64> {
+        verbose: false,
+        presolve_enable: false,
+        max_iter: s.max_iterations.clamp(1, MAX_CLARABEL_ITERATIONS) as u32,
+        tol_gap_abs: tol,
+        tol_gap_rel: tol,
+        tol_feas: tol,
+        ..DefaultSettings::default()
+    };
+    let mut solver = DefaultSolver::new(&pm, &q, &am, &b, &cones, settings)
+        .map_err(|e| Error::Clarabel(e.to_string()))?;
+    solver.solve();
+    let sol = &solver.solution;
+    Ok(Outcome {
+        status: sol.status,
+        x: sol.x.clone(),
+        z: sol.z.clone(),
+        iterations: sol.iterations as usize,
+    })
+}
+
+/// The least-squares consistency of E z = f: `None` when consistent, else the projection of f onto range(E)
+/// and the residual f - projection.
+fn equality_projection(p: ProblemRef<'_>, s: &Settings) -> Option<(Vec<f64>, Vec<f64>)> {
+    let me = p.e.nrows();
+    if me == 0 {
+        return None;
+    }
+    let n = p.num_vars();
+    let mut proj = vec![0.0; me];
+    if n > 0 {
+        let svd = p.e.thin_svd().ok()?;
+        let (u, sv) = (svd.U(), svd.S().column_vector());
+        let smax = (0..sv.nrows()).map(|k| sv[k]).fold(0.0, f64::max);
+        for k in 0..sv.nrows() {
+            if smax > 0.0 && sv[k] > s.rank_tolerance * smax {
+                let mut dot = 0.0;
+                for i in 0..me {
+                    dot += u[(i, k)] * p.f[i];
+                }
+                for (i, pi) in proj.iter_mut().enumerate() {
+                    *pi += u[(i, k)] * dot;
+                }
+            }
+        }
+    }
+    let residual: Vec<f64> = (0..me).map(|i| p.f[i] - proj[i]).collect();
+    let mut scale: f64 = 1.0;
+    let mut worst: f64 = 0.0;
+    for i in 0..me {
+        let nrm = (0..n).map(|j| p.e[(i, j)].powi(2)).sum::<f64>().sqrt();
+        let nrm = if nrm > 0.0 { nrm } else { 1.0 };
+        scale = scale.max(p.f[i].abs() / nrm);
+        worst = worst.max(residual[i].abs() / nrm);
+    }
+    if worst > 1e3 * s.feasibility_tolerance * scale {
+        Some((proj, residual))
+    } else {
+        None
+    }
+}
+
+/// The rank-r row space of C: V_r^T (r x n), or `None` when C has full column rank.
+fn deficient_row_space(c: MatRef<'_, f64>, s: &Settings) -> Option<Mat<f64>> {
+    let n = c.ncols();
+    if c.nrows() == 0 {
+        return Some(Mat::zeros(0, n));
+    }
+    let svd = c.thin_svd().ok()?;
+    let (v, sv) = (svd.V(), svd.S().column_vector());
+    let smax = (0..sv.nrows()).map(|k| sv[k]).fold(0.0, f64::max);
+    let keep: Vec<usize> = (0..sv.nrows())
+        .filter(|&k| smax > 0.0 && sv[k] > s.rank_tolerance * smax)
+        .collect();
+    if keep.len() >= n {
+        return None;
+    }
+    Some(Mat::from_fn(keep.len(), n, |r, j| v[(j, keep[r])]))
+}
+
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+/// Normalised slack of inequality row i at z (negative when violated).
+fn row_slack(m: MatRef<'_, f64>, rhs: f64, i: usize, z: &Col<f64>) -> f64 {
+    let mut r = -rhs;
+    let mut nrm = 0.0;
+    for j in 0..m.ncols() {
+        r += m[(i, j)] * z[j];
+        nrm += m[(i, j)] * m[(i, j)];
+    }
+    if nrm > 0.0 { r / nrm.sqrt() } else { r }
+}
+
+/// The stationarity residual ||C^T (C z - d) - A^T lambda - E^T mu - nu||_inf and the scale it is judged on.
+fn stationarity(p: ProblemRef<'_>, out: &Solution) -> (f64, f64) {
+    let n = p.num_vars();
+    let mut r: Vec<f64> = vec![0.0; p.c.nrows()];
+    for (i, ri) in r.iter_mut().enumerate() {
+        *ri = -p.d[i];
+        for j in 0..n {
+            *ri += p.c[(i, j)] * out.x[j];
+        }
+    }
+    let mut worst: f64 = 0.0;
+    let mut scale: f64 = 1.0;
+    for j in 0..n {
+        let mut g = 0.0;
+        for (i, ri) in r.iter().enumerate() {
+            g += p.c[(i, j)] * ri;
+        }
+        let mut h = out.bound_multipliers[j];
+        for i in 0..p.a.nrows() {
+            h += p.a[(i, j)] * out.inequality_multipliers[i];
+        }
+        for i in 0..p.e.nrows() {
+            h += p.e[(i, j)] * out.equality_multipliers[i];
+        }
+        scale = scale.max(g.abs()).max(h.abs());
+        worst = worst.max((g - h).abs());
+    }
+    (worst, scale)
+}
 
 impl ClarabelSolver {
     /// An empty workspace.
@@ -12,15 +347,315 @@ impl ClarabelSolver {
         ClarabelSolver {}
     }
 
-    /// Solves a validated problem.
+    /// Solves a validated problem. See the module docs for the formulation and the status mapping.
     pub fn solve(
         &mut self,
-        _p: ProblemRef<'_>,
-        _s: &Settings,
-        _out: &mut Solution,
+        p: ProblemRef<'_>,
+        s: &Settings,
+        out: &mut Solution,
     ) -> Result<(), Error> {
-        Err(Error::Clarabel(
-            "the clarabel backend is not built yet".into(),
-        ))
+        let n = p.num_vars();
+        let (me, ma) = (p.e.nrows(), p.a.nrows());
+        out.reset(n, ma, me);
+
+        let eq = equality_projection(p, s);
+        let f_used: Vec<f64> = match &eq {
+            Some((proj, _)) => proj.clone(),
+            None => col_to_vec(p.f),
+        };
+        let eq_conflict = eq.is_some();
+
+        if n == 0 {
+            // Nothing to solve for: only the right-hand sides decide.
+            let ineq_bad: Vec<usize> = (0..ma).filter(|&i| p.b[i] > 0.0).collect();
+            out.status = match (eq_conflict, ineq_bad.is_empty()) {
+                (false, true) => Status::Optimal,
+                (true, true) => Status::ContradictoryEqualities,
+                (false, false) => Status::ContradictoryInequalities,
+                (true, false) => Status::ContradictoryBoth,
+            };
+            if let Some((_, r)) = &eq {
+                out.conflicting
+                    .extend((0..me).filter(|&i| r[i] != 0.0).map(Constraint::Equality));
+            }
+            out.conflicting
+                .extend(ineq_bad.into_iter().map(Constraint::Inequality));
+            out.active_set.extend((0..me).map(Constraint::Equality));
+            out.objective = p.objective(out.x.as_ref());
+            return Ok(());
+        }
+
+        let rows = Rows {
+            p,
+            f: &f_used,
+            extra: None,
+        };
+        let null_space = deficient_row_space(p.c, s);
+        let no_objective = null_space.as_ref().is_some_and(|v| v.nrows() == 0);
+
+        // Stage 1: the least-squares problem (skipped when the objective is identically zero).
+        let d = col_to_vec(p.d);
+        let first = if no_objective {
+            run(Objective::MinNorm, &rows, s)?
+        } else {
+            run(Objective::LeastSquares(p.c, &d), &rows, s)?
+        };
+        out.iterations = first.iterations;
+
+        if !all_finite(&first.x) || !all_finite(&first.z) {
+            out.status = Status::IterationLimit;
+            out.x.fill(0.0);
+            out.objective = p.objective(out.x.as_ref());
+            return Ok(());
+        }
+
+        match first.status {
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                out.status = if eq_conflict {
+                    Status::ContradictoryBoth
+                } else {
+                    Status::ContradictoryInequalities
+                };
+                self.certificate(p, &first.z, eq.as_ref().map(|e| &e.1[..]), out);
+                out.x.fill(0.0);
+                out.objective = p.objective(out.x.as_ref());
+                return Ok(());
+            }
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+            _ => {
+                for j in 0..n {
+                    out.x[j] = first.x[j];
+                }
+                out.status = Status::IterationLimit;
+                out.objective = p.objective(out.x.as_ref());
+                return Ok(());
+            }
+        }
+
+        for j in 0..n {
+            out.x[j] = first.x[j];
+        }
+        if !no_objective {
+            self.multipliers(p, &first.z, 0, out);
+        }
+
+        // Stage 2: the minimum-norm point of the optimal set.
+        if let (Some(v), false) = (&null_space, no_objective) {
+            let target: Vec<f64> = (0..v.nrows())
+                .map(|r| (0..n).map(|j| v[(r, j)] * out.x[j]).sum())
+                .collect();
+            let rows2 = Rows {
+                p,
+                f: &f_used,
+                extra: Some((v.as_ref(), &target)),
+            };
+            let second = run(Objective::MinNorm, &rows2, s)?;
+            out.iterations += second.iterations;
+            if second.status == SolverStatus::Solved && all_finite(&second.x) {
+                let z2 = Col::from_fn(n, |j| second.x[j]);
+                let (o1, o2) = (p.objective(out.x.as_ref()), p.objective(z2.as_ref()));
+                let (v1, v2) = (
+                    p.max_violation(out.x.as_ref()),
+                    p.max_violation(z2.as_ref()),
+                );
+                if o2 <= o1 + 1e-9 * (1.0 + o1) && v2 <= v1.max(1e-9) {
+                    out.x.copy_from(&z2);
+                }
+            }
+        }
+
+        out.objective = p.objective(out.x.as_ref());
+        self.active_set(p, s, out);
+
+        out.status = if eq_conflict {
+            Status::ContradictoryEqualities
+        } else {
+            Status::Optimal
+        };
+        if let Some((_, r)) = &eq {
+            let rmax = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            out.conflicting.extend(
+                (0..me)
+                    .filter(|&i| r[i].abs() > CERTIFICATE_TOLERANCE * rmax)
+                    .map(Constraint::Equality),
+            );
+        }
+        if first.status == SolverStatus::AlmostSolved && !eq_conflict {
+            let viol = p.max_violation(out.x.as_ref());
+            let (stat, scale) = stationarity(p, out);
+            if viol > ALMOST_TOLERANCE || stat > ALMOST_TOLERANCE * scale {
+                out.status = Status::IterationLimit;
+            }
+        }
+        Ok(())
+    }
+
+    /// Maps Clarabel's duals (stacked E rows, `extra` rows, A rows, lower rows, upper rows) to the crate's
+    /// multipliers.
+    fn multipliers(&self, p: ProblemRef<'_>, z: &[f64], extra: usize, out: &mut Solution) {
+        let n = p.num_vars();
+        let (me, ma) = (p.e.nrows(), p.a.nrows());
+        for i in 0..me {
+            out.equality_multipliers[i] = -z[i];
+        }
+        for i in 0..ma {
+            out.inequality_multipliers[i] = z[me + extra + i].max(0.0);
+        }
+        let mut k = me + extra + ma;
+        for j in 0..n {
+            if p.lower[j].is_finite() {
+                out.bound_multipliers[j] += z[k].max(0.0);
+                k += 1;
+            }
+        }
+        for j in 0..n {
+            if p.upper[j].is_finite() {
+                out.bound_multipliers[j] -= z[k].max(0.0);
+                k += 1;
+            }
+        }
+    }
+
+    /// Active rows at out.x: equalities, then inequalities and bounds with a small slack or a clearly
+    /// positive multiplier. Multipliers of inactive rows are set to zero.
+    fn active_set(&self, p: ProblemRef<'_>, s: &Settings, out: &mut Solution) {
+        let n = p.num_vars();
+        let tol = ACTIVE_TOLERANCE.max(s.feasibility_tolerance);
+        let lmax = (0..p.a.nrows())
+            .map(|i| out.inequality_multipliers[i])
+            .chain((0..n).map(|j| out.bound_multipliers[j].abs()))
+            .fold(0.0f64, f64::max);
+        let mtol = 1e-6 * (1.0 + lmax);
+        out.active_set
+            .extend((0..p.e.nrows()).map(Constraint::Equality));
+        for i in 0..p.a.nrows() {
+            let slack = row_slack(p.a, p.b[i], i, &out.x);
+            if slack <= tol * (1.0 + p.b[i].abs()) || out.inequality_multipliers[i] > mtol {
+                out.active_set.push(Constraint::Inequality(i));
+            } else {
+                out.inequality_multipliers[i] = 0.0;
+            }
+        }
+        for j in 0..n {
+            let x = out.x[j];
+            let (lo, hi) = (p.lower[j], p.upper[j]);
+            let nu = out.bound_multipliers[j];
+            let lo_active = lo.is_finite() && (x - lo <= tol * (1.0 + lo.abs()) || nu > mtol);
+            let hi_active = hi.is_finite() && (hi - x <= tol * (1.0 + hi.abs()) || nu < -mtol);
+            if lo_active {
+                out.active_set.push(Constraint::Lower(j));
+            }
+            if hi_active {
+                out.active_set.push(Constraint::Upper(j));
+            }
+            if !lo_active && !hi_active {
+                out.bound_multipliers[j] = 0.0;
+            }
+        }
+    }
+
+    /// Names the rows of Clarabel's infeasibility certificate (and the equality rows of a least-squares
+    /// residual certificate when the equalities alone are contradictory).
+    ///
+    /// An interior-point certificate y (K^T y = 0, b^T y < 0 in Clarabel's form) is dense: rows that play no
+    /// part carry tiny duals. The rows whose weighted dual y_i ||k_i|| is above 1e-5 of the largest are named
+    /// when that pruned certificate is still valid (its residual ||sum y_i k_i|| below 1e-6 of
+    /// sum |y_i| ||k_i|| and its b^T y still negative), otherwise every row above 1e-7 of the largest.
+    fn certificate(
+        &self,
+        p: ProblemRef<'_>,
+        z: &[f64],
+        eq_residual: Option<&[f64]>,
+        out: &mut Solution,
+    ) {
+        let n = p.num_vars();
+        let (me, ma) = (p.e.nrows(), p.a.nrows());
+        // Every stacked row: (constraint, dual, row norm, whether its dual may be negative).
+        let mut rows: Vec<(Constraint, f64, f64, bool)> = Vec::with_capacity(z.len());
+        let norm = |m: MatRef<'_, f64>, i: usize| -> f64 {
+            (0..m.ncols())
+                .map(|j| m[(i, j)].powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        for i in 0..me {
+            rows.push((Constraint::Equality(i), z[i], norm(p.e, i), true));
+        }
+        for i in 0..ma {
+            rows.push((Constraint::Inequality(i), z[me + i], norm(p.a, i), false));
+        }
+        let mut k = me + ma;
+        for j in 0..n {
+            if p.lower[j].is_finite() {
+                rows.push((Constraint::Lower(j), z[k], 1.0, false));
+                k += 1;
+            }
+        }
+        for j in 0..n {
+            if p.upper[j].is_finite() {
+                rows.push((Constraint::Upper(j), z[k], 1.0, false));
+                k += 1;
+            }
+        }
+        let weight = |r: &(Constraint, f64, f64, bool)| {
+            if r.3 {
+                r.1.abs() * r.2
+            } else {
+                r.1.max(0.0) * r.2
+            }
+        };
+        let wmax = rows.iter().map(weight).fold(0.0f64, f64::max);
+        // The residual and b^T y of the certificate restricted to rows with weight above `t`.
+        let check = |t: f64| -> bool {
+            let mut res = vec![0.0; n];
+            let mut total = 0.0;
+            let mut by = 0.0;
+            for r in rows.iter().filter(|r| weight(r) > t) {
+                let y = r.1;
+                total += y.abs() * r.2;
+                match r.0 {
+                    Constraint::Equality(i) => {
+                        for (j, rj) in res.iter_mut().enumerate() {
+                            *rj += y * p.e[(i, j)];
+                        }
+                        by += y * p.f[i];
+                    }
+                    Constraint::Inequality(i) => {
+                        for (j, rj) in res.iter_mut().enumerate() {
+                            *rj -= y * p.a[(i, j)];
+                        }
+                        by -= y * p.b[i];
+                    }
+                    Constraint::Lower(j) => {
+                        res[j] -= y;
+                        by -= y * p.lower[j];
+                    }
+                    Constraint::Upper(j) => {
+                        res[j] += y;
+                        by += y * p.upper[j];
+                    }
+                }
+            }
+            let rmax = res.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            rmax <= 1e-6 * total && by < 0.0
+        };
+        let t = if check(1e-5 * wmax) {
+            1e-5 * wmax
+        } else {
+            CERTIFICATE_TOLERANCE * wmax
+        };
+        if let Some(r) = eq_residual {
+            let rmax = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            out.conflicting.extend(
+                (0..me)
+                    .filter(|&i| r[i].abs() > CERTIFICATE_TOLERANCE * rmax)
+                    .map(Constraint::Equality),
+            );
+        }
+        for r in rows.iter().filter(|r| weight(r) > t) {
+            if !out.conflicting.contains(&r.0) {
+                out.conflicting.push(r.0);
+            }
+        }
     }
 }
