@@ -146,8 +146,14 @@ fn iteration_limit_never_nan() {
             ..clarabel()
         })
         .unwrap();
-    assert_eq!(s.status, Status::IterationLimit);
+    // One interior-point iteration is far from optimal; the polish may still find the optimal face and
+    // prove it (a verified KKT point is reported optimal), else the status is the iteration limit.
     assert!(s.x.iter().all(|v| v.is_finite()));
+    match s.status {
+        Status::Optimal => assert!((s.x[0] + 1.0).abs() < 1e-9 && (s.x[2] - 0.5).abs() < 1e-9),
+        Status::IterationLimit => {}
+        other => panic!("status {other:?}"),
+    }
 }
 
 #[test]

@@ -22,9 +22,23 @@
 //! When C is rank deficient the optimal z is not unique; the crate's contract is the minimum-norm one. A
 //! second Clarabel solve minimises 1/2 ||z||^2 over the optimal set {z feasible : V_r^T z = V_r^T z*}
 //! (C = U_r S_r V_r^T, a thin SVD truncated at `Settings::rank_tolerance`), which is exactly the optimal set
-//! since C z is unique at the optimum. Its answer replaces z* only when it is no worse (objective and
-//! feasibility); the multipliers of the first solve stay (for a convex QP any dual optimum is complementary to
+//! since C z is unique at the optimum. (The first solve carries a proximal term 1e-9 max_j ||c_j||^2 ||z||^2/2
+//! so that the iterates do not drift along null(C).) Its answer replaces z* only when it is feasible and its
+//! objective is within 1e-6 relative (C z is held by construction); the multipliers of the first solve stay (for a convex QP any dual optimum is complementary to
 //! any primal optimum). A problem with no objective rows is solved by the second stage alone.
+//!
+//! # Polish
+//!
+//! An interior point approaches a weakly active constraint only as the square root of the duality gap (1e-5
+//! at a gap of 1e-10). So the answer is polished: with the rows Clarabel finds active (small slack or clearly
+//! positive multiplier) held as equalities W z = w, the equality-constrained least-squares problem is solved
+//! exactly by a null-space method (z = W^+ w + N u, u = (C N)^+ (d - C W^+ w), both pseudo-inverses by thin
+//! SVD, so z is the minimum-norm point of that face), and its multipliers by least squares from
+//! C^T (C z - d) = W^T y. The polished point replaces Clarabel's only when every row holds to 10 times
+//! `Settings::feasibility_tolerance`, the multipliers have their signs and stationarity holds to 1e-9 (a
+//! verified KKT point, hence optimal). When the first face fails, the polish starts from the rows with clearly
+//! positive multipliers and, a bounded number of times, releases a held row of the wrong sign or holds the most
+//! violated row. Skipped when the equalities are contradictory.
 //!
 //! # Contradictions
 //!
@@ -37,13 +51,18 @@
 //! # Status mapping
 //!
 //! - `Solved` -> [`Status::Optimal`].
-//! - `AlmostSolved` -> [`Status::Optimal`] only when the point's normalised constraint violation is below
-//!   1e-7 and its stationarity residual ||C^T (C z - d) - A^T lambda - E^T mu - nu||_inf is below 1e-7 times
-//!   the scale of the data; otherwise [`Status::IterationLimit`].
+//! - `AlmostSolved`, `MaxIterations`, `MaxTime`, `InsufficientProgress`, `NumericalError` with a finite
+//!   iterate: [`Status::Optimal`] when the polish (below) turns the iterate into a verified KKT point; an
+//!   unpolished `AlmostSolved` point is still [`Status::Optimal`] when its normalised constraint violation is
+//!   below 1e-7 and its stationarity residual ||C^T (C z - d) - A^T lambda - E^T mu - nu||_inf is below 1e-7
+//!   times the scale of the data; otherwise [`Status::IterationLimit`] with the last iterate.
 //! - `PrimalInfeasible`, `AlmostPrimalInfeasible` -> [`Status::ContradictoryInequalities`] (x zero);
 //!   `conflicting` holds the rows whose certificate dual is clearly positive (see `certificate`).
-//! - everything else (`MaxIterations`, `MaxTime`, numerical trouble; `DualInfeasible` cannot happen since the
-//!   objective is bounded below) -> [`Status::IterationLimit`] with the last iterate.
+//!   When such a point violates the constraints, the strongly convex feasibility problem min ||z||^2 is
+//!   solved as well, and its infeasibility certificate, if it finds one, makes the status a contradiction
+//!   (Clarabel can miss an infeasibility when C is singular).
+//! - everything else (`DualInfeasible` cannot happen since the objective is bounded below) ->
+//!   [`Status::IterationLimit`] with x zero.
 //!
 //! x is never NaN: a non-finite iterate is replaced by zero with [`Status::IterationLimit`].
 
@@ -76,8 +95,8 @@ pub struct ClarabelSolver {}
 
 /// The objective of one Clarabel solve.
 enum Objective<'a> {
-    /// 1/2 ||C z - d||^2.
-    LeastSquares(MatRef<'a, f64>, &'a [f64]),
+    /// 1/2 ||C z - d||^2 + reg/2 ||z||^2.
+    LeastSquares(MatRef<'a, f64>, &'a [f64], f64),
     /// 1/2 ||z||^2.
     MinNorm,
 }
@@ -127,10 +146,10 @@ fn run(obj: Objective<'_>, rows: &Rows<'_>, s: &Settings) -> Result<Outcome, Err
     let mut q = vec![0.0; n];
     pcol.push(0);
     match obj {
-        Objective::LeastSquares(c, d) => {
+        Objective::LeastSquares(c, d, reg) => {
             for j in 0..n {
                 for i in 0..=j {
-                    let mut v = 0.0;
+                    let mut v = if i == j { reg } else { 0.0 };
                     for k in 0..c.nrows() {
                         v += c[(k, i)] * c[(k, j)];
                     }
@@ -296,6 +315,282 @@ fn deficient_row_space(c: MatRef<'_, f64>, s: &Settings) -> Option<Mat<f64>> {
     Some(Mat::from_fn(keep.len(), n, |r, j| v[(j, keep[r])]))
 }
 
+/// The row kinds held as equalities by the polish.
+#[derive(Clone, Copy)]
+enum Held {
+    Eq(usize),
+    Ineq(usize),
+    Lower(usize),
+    Upper(usize),
+}
+
+/// Pseudo-inverse solve: the minimum-norm least-squares solution of M v = r (singular values below
+/// `rank_tol` times the larger of the largest one and `scale` dropped: `scale` is the size of the matrix M
+/// derives from, so that an M of rounding noise counts as zero), and the orthonormal basis of null(M)
+/// (n x (n - rank)).
+fn pinv_solve(
+    m: MatRef<'_, f64>,
+    r: &[f64],
+    rank_tol: f64,
+    scale: f64,
+) -> Option<(Vec<f64>, Mat<f64>)> {
+    let (rows, n) = (m.nrows(), m.ncols());
+    if n == 0 {
+        return Some((vec![], Mat::zeros(0, 0)));
+    }
+    if rows == 0 {
+        return Some((vec![0.0; n], Mat::identity(n, n)));
+    }
+    // The full V is needed for the null space: pad M with zero rows when it is wide.
+    let padded;
+    let mm = if rows < n {
+        padded = Mat::from_fn(n, n, |i, j| if i < rows { m[(i, j)] } else { 0.0 });
+        padded.as_ref()
+    } else {
+        m
+    };
+    let svd = mm.thin_svd().ok()?;
+    let (u, sv, v) = (svd.U(), svd.S().column_vector(), svd.V());
+    let smax = (0..sv.nrows()).map(|k| sv[k]).fold(scale, f64::max);
+    let mut x = vec![0.0; n];
+    let mut null = Vec::new();
+    for k in 0..sv.nrows() {
+        if smax > 0.0 && sv[k] > rank_tol * smax {
+            let mut dot = 0.0;
+            for i in 0..rows {
+                dot += u[(i, k)] * r[i];
+            }
+            let c = dot / sv[k];
+            for (j, xj) in x.iter_mut().enumerate() {
+                *xj += v[(j, k)] * c;
+            }
+        } else {
+            null.push(k);
+        }
+    }
+    let nb = Mat::from_fn(n, null.len(), |j, c| v[(j, null[c])]);
+    if !all_finite(&x) {
+        return None;
+    }
+    Some((x, nb))
+}
+
+/// Solves min ||C z - d||^2 subject to the held rows as equalities; returns z (minimum norm on that face)
+/// the multipliers of the held rows and the relative stationarity residual ||g - W^T y|| / (1 + ||g||).
+fn face_solve(
+    p: ProblemRef<'_>,
+    held: &[Held],
+    rank_tol: f64,
+) -> Option<(Col<f64>, Vec<f64>, f64)> {
+    let n = p.num_vars();
+    let k = held.len();
+    let w = Mat::from_fn(k, n, |i, j| match held[i] {
+        Held::Eq(r) => p.e[(r, j)],
+        Held::Ineq(r) => p.a[(r, j)],
+        Held::Lower(c) | Held::Upper(c) => {
+            if c == j {
+                1.0
+            } else {
+                0.0
+            }
+        }
+    });
+    let rhs: Vec<f64> = held
+        .iter()
+        .map(|h| match *h {
+            Held::Eq(r) => p.f[r],
+            Held::Ineq(r) => p.b[r],
+            Held::Lower(c) => p.lower[c],
+            Held::Upper(c) => p.upper[c],
+        })
+        .collect();
+    // Rows normalised (badly scaled rows must not look rank deficient).
+    let scale: Vec<f64> = (0..k)
+        .map(|i| {
+            let nrm = (0..n).map(|j| w[(i, j)].powi(2)).sum::<f64>().sqrt();
+            if nrm > 0.0 { 1.0 / nrm } else { 1.0 }
+        })
+        .collect();
+    let w = Mat::from_fn(k, n, |i, j| w[(i, j)] * scale[i]);
+    let rhs: Vec<f64> = (0..k).map(|i| rhs[i] * scale[i]).collect();
+    let (zp, nb) = pinv_solve(w.as_ref(), &rhs, rank_tol, 1.0)?;
+    let zp = Col::from_fn(n, |j| zp[j]);
+    // u = (C N)^+ (d - C zp).
+    let cn = p.c * &nb;
+    let czp = p.c * &zp;
+    let res: Vec<f64> = (0..p.c.nrows()).map(|i| p.d[i] - czp[i]).collect();
+    let cscale = (0..n)
+        .map(|j| {
+            (0..p.c.nrows())
+                .map(|i| p.c[(i, j)].powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(0.0, f64::max);
+    let (u, _) = pinv_solve(cn.as_ref(), &res, rank_tol, cscale)?;
+    let u = Col::from_fn(nb.ncols(), |c| u[c]);
+    let z = &zp + &nb * &u;
+    // Multipliers: W^T y = C^T (C z - d).
+    let r = p.c * &z - p.d;
+    let g = p.c.transpose() * &r;
+    let wt = w.transpose().to_owned();
+    let gv: Vec<f64> = (0..n).map(|j| g[j]).collect();
+    let (y, _) = pinv_solve(wt.as_ref(), &gv, rank_tol, 1.0)?;
+    if !all_finite(&y) || z.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let yc = Col::from_fn(k, |i| y[i]);
+    let back = &wt * &yc;
+    let gmax = gv.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let stat = (0..n)
+        .map(|j| (gv[j] - back[j]).abs())
+        .fold(0.0f64, f64::max)
+        / (1.0 + gmax);
+    let y = (0..k).map(|i| y[i] * scale[i]).collect();
+    Some((z, y, stat))
+}
+
+/// Replaces out.x (and the multipliers) by the exact solution on the face Clarabel found, when that is a
+/// verified KKT point at least as good. See the module docs.
+fn polish(p: ProblemRef<'_>, s: &Settings, out: &mut Solution) -> bool {
+    let n = p.num_vars();
+    let tol_act = 1e-6;
+    let lmax = (0..p.a.nrows())
+        .map(|i| out.inequality_multipliers[i])
+        .chain((0..n).map(|j| out.bound_multipliers[j].abs()))
+        .fold(0.0f64, f64::max);
+    let mtol = 1e-6 * (1.0 + lmax);
+    let base: Vec<Held> = (0..p.e.nrows()).map(Held::Eq).collect();
+    let mut by_slack = base.clone();
+    let mut by_mult = base;
+    for i in 0..p.a.nrows() {
+        let slack = row_slack(p.a, p.b[i], i, &out.x);
+        let strong = out.inequality_multipliers[i] > mtol;
+        if strong || slack <= tol_act * (1.0 + p.b[i].abs()) {
+            by_slack.push(Held::Ineq(i));
+        }
+        if strong {
+            by_mult.push(Held::Ineq(i));
+        }
+    }
+    for j in 0..n {
+        let (x, lo, hi, nu) = (out.x[j], p.lower[j], p.upper[j], out.bound_multipliers[j]);
+        if lo.is_finite() {
+            if nu > mtol || x - lo <= tol_act * (1.0 + lo.abs()) {
+                by_slack.push(Held::Lower(j));
+            }
+            if nu > mtol {
+                by_mult.push(Held::Lower(j));
+            }
+        }
+        if hi.is_finite() {
+            if nu < -mtol || hi - x <= tol_act * (1.0 + hi.abs()) {
+                by_slack.push(Held::Upper(j));
+            }
+            if nu < -mtol {
+                by_mult.push(Held::Upper(j));
+            }
+        }
+    }
+    let current = p.objective(out.x.as_ref());
+    let feas = 10.0 * s.feasibility_tolerance;
+    let budget = 2 * (p.a.nrows() + n) + 2;
+    let mut attempts = 0;
+    let mut queue = vec![by_mult, by_slack];
+    while let Some(held) = queue.pop() {
+        attempts += 1;
+        if attempts > budget {
+            break;
+        }
+        let Some((z, y, stat)) = face_solve(p, &held, s.rank_tolerance) else {
+            continue;
+        };
+        // The multipliers' signs: a held row of the wrong sign is released (one at a time) and the face
+        // solved again; a violated row is held next.
+        let ymax = y.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let sign_tol = 1e-9 * (1.0 + ymax);
+        let wrong = held.iter().zip(&y).position(|(h, &v)| match h {
+            Held::Eq(_) => false,
+            Held::Ineq(_) | Held::Lower(_) => v < -sign_tol,
+            Held::Upper(_) => v > sign_tol,
+        });
+        if let Some(w) = wrong {
+            if queue.is_empty() {
+                let mut next = held.clone();
+                next.remove(w);
+                queue.push(next);
+            }
+            continue;
+        }
+        if let Some(v) = most_violated(p, &z, feas) {
+            if queue.is_empty() {
+                let mut next = held.clone();
+                next.push(v);
+                queue.push(next);
+            }
+            continue;
+        }
+        if stat > 1e-9 {
+            continue;
+        }
+        if p.max_violation(z.as_ref()) > feas {
+            continue;
+        }
+        let obj = p.objective(z.as_ref());
+        if obj > current + 1e-6 * (1.0 + current) {
+            continue;
+        }
+        let ymax = y.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let sign_tol = 1e-9 * (1.0 + ymax);
+        let signs_ok = held.iter().zip(&y).all(|(h, &v)| match h {
+            Held::Eq(_) => true,
+            Held::Ineq(_) | Held::Lower(_) => v >= -sign_tol,
+            Held::Upper(_) => v <= sign_tol,
+        });
+        if !signs_ok {
+            continue;
+        }
+        out.x.copy_from(&z);
+        out.inequality_multipliers.fill(0.0);
+        out.equality_multipliers.fill(0.0);
+        out.bound_multipliers.fill(0.0);
+        for (h, &v) in held.iter().zip(&y) {
+            match *h {
+                Held::Eq(i) => out.equality_multipliers[i] = v,
+                Held::Ineq(i) => out.inequality_multipliers[i] = v.max(0.0),
+                Held::Lower(j) => out.bound_multipliers[j] += v.max(0.0),
+                Held::Upper(j) => out.bound_multipliers[j] += v.min(0.0),
+            }
+        }
+        return true;
+    }
+    false
+}
+
+/// The most violated row at z (normalised), if any is violated beyond `tol`.
+fn most_violated(p: ProblemRef<'_>, z: &Col<f64>, tol: f64) -> Option<Held> {
+    let mut worst = tol;
+    let mut which = None;
+    for i in 0..p.a.nrows() {
+        let v = -row_slack(p.a, p.b[i], i, z);
+        if v > worst {
+            worst = v;
+            which = Some(Held::Ineq(i));
+        }
+    }
+    for j in 0..p.num_vars() {
+        if p.lower[j] - z[j] > worst {
+            worst = p.lower[j] - z[j];
+            which = Some(Held::Lower(j));
+        }
+        if z[j] - p.upper[j] > worst {
+            worst = z[j] - p.upper[j];
+            which = Some(Held::Upper(j));
+        }
+    }
+    which
+}
+
 fn all_finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
@@ -398,7 +693,18 @@ impl ClarabelSolver {
         let first = if no_objective {
             run(Objective::MinNorm, &rows, s)?
         } else {
-            run(Objective::LeastSquares(p.c, &d), &rows, s)?
+            // With a rank-deficient C the interior point drifts along null(C) (seen: 1e13 on a duplicated
+            // column); a proximal term of 1e-9 times the largest diagonal entry of C^T C holds it. Its bias
+            // is below Clarabel's tolerance, and the second stage and the polish remove it.
+            let reg = if null_space.is_some() {
+                let dmax = (0..n)
+                    .map(|j| (0..p.c.nrows()).map(|i| p.c[(i, j)].powi(2)).sum::<f64>())
+                    .fold(1.0, f64::max);
+                1e-9 * dmax
+            } else {
+                0.0
+            };
+            run(Objective::LeastSquares(p.c, &d, reg), &rows, s)?
         };
         out.iterations = first.iterations;
 
@@ -421,11 +727,13 @@ impl ClarabelSolver {
                 out.objective = p.objective(out.x.as_ref());
                 return Ok(());
             }
-            SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+            SolverStatus::Solved
+            | SolverStatus::AlmostSolved
+            | SolverStatus::MaxIterations
+            | SolverStatus::MaxTime
+            | SolverStatus::InsufficientProgress
+            | SolverStatus::NumericalError => {}
             _ => {
-                for j in 0..n {
-                    out.x[j] = first.x[j];
-                }
                 out.status = Status::IterationLimit;
                 out.objective = p.objective(out.x.as_ref());
                 return Ok(());
@@ -458,12 +766,13 @@ impl ClarabelSolver {
                     p.max_violation(out.x.as_ref()),
                     p.max_violation(z2.as_ref()),
                 );
-                if o2 <= o1 + 1e-9 * (1.0 + o1) && v2 <= v1.max(1e-9) {
+                if o2 <= o1 + 1e-6 * (1.0 + o1) && v2 <= v1.max(1e-9) {
                     out.x.copy_from(&z2);
                 }
             }
         }
 
+        let polished = !eq_conflict && polish(p, s, out);
         out.objective = p.objective(out.x.as_ref());
         self.active_set(p, s, out);
 
@@ -480,11 +789,37 @@ impl ClarabelSolver {
                     .map(Constraint::Equality),
             );
         }
-        if first.status == SolverStatus::AlmostSolved && !eq_conflict {
+        if first.status != SolverStatus::Solved && !polished {
             let viol = p.max_violation(out.x.as_ref());
             let (stat, scale) = stationarity(p, out);
-            if viol > ALMOST_TOLERANCE || stat > ALMOST_TOLERANCE * scale {
+            if first.status != SolverStatus::AlmostSolved
+                || eq_conflict
+                || viol > ALMOST_TOLERANCE
+                || stat > ALMOST_TOLERANCE * scale
+            {
                 out.status = Status::IterationLimit;
+                // Clarabel can miss an infeasibility when C is singular (seen: AlmostSolved at x ~ 1e9);
+                // the strongly convex feasibility problem min ||z||^2 tells.
+                if viol > ALMOST_TOLERANCE && !no_objective {
+                    let check = run(Objective::MinNorm, &rows, s)?;
+                    out.iterations += check.iterations;
+                    if matches!(
+                        check.status,
+                        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+                    ) && all_finite(&check.z)
+                    {
+                        out.reset(n, ma, me);
+                        out.iterations = first.iterations + check.iterations;
+                        out.status = if eq_conflict {
+                            Status::ContradictoryBoth
+                        } else {
+                            Status::ContradictoryInequalities
+                        };
+                        self.certificate(p, &check.z, eq.as_ref().map(|e| &e.1[..]), out);
+                        out.objective = p.objective(out.x.as_ref());
+                        return Ok(());
+                    }
+                }
             }
         }
         Ok(())

@@ -1,0 +1,253 @@
+//! Property tests on random problems (modest case counts): KKT conditions of the native solver with its own
+//! multipliers, agreement with Clarabel, infeasibility certificates, warm against cold starts and the
+//! minimum-norm answer of rank-deficient problems.
+
+mod common;
+
+use common::{Rng, clarabel, kkt, mul, native};
+use faer::{Col, Mat};
+use nmr_control_optimizer::{Constraint, Problem, Solution, Solver, Status};
+use proptest::prelude::*;
+
+/// A random feasible problem: z0 is feasible by construction (b <= A z0, f = E z0, lower <= z0 <= upper),
+/// some rows active at z0.
+fn feasible(seed: u64) -> Problem {
+    let mut r = Rng(seed);
+    let n = 2 + (r.next_u64() % 7) as usize;
+    let mc = (r.next_u64() % (n as u64 + 3)) as usize + 1;
+    let ma = (r.next_u64() % (2 * n as u64 + 1)) as usize;
+    let me = (r.next_u64() % (n as u64 / 2 + 1)) as usize;
+    let z0 = r.col(n, -1.0, 1.0);
+    let c = r.mat(mc, n, -2.0, 2.0);
+    let d = r.col(mc, -3.0, 3.0);
+    let a = r.mat(ma, n, -1.0, 1.0);
+    let az = mul(&a, &z0);
+    let b = Col::from_fn(ma, |i| {
+        if i % 3 == 0 {
+            az[i]
+        } else {
+            az[i] - 0.5 * (i as f64 + 1.0) / ma as f64
+        }
+    });
+    let e = r.mat(me, n, -1.0, 1.0);
+    let f = mul(&e, &z0);
+    let mut lower = Col::full(n, f64::NEG_INFINITY);
+    let mut upper = Col::full(n, f64::INFINITY);
+    for j in 0..n {
+        if r.next_u64() % 3 == 0 {
+            lower[j] = z0[j] - r.uniform(0.0, 0.5);
+            upper[j] = z0[j] + r.uniform(0.0, 0.5);
+        }
+    }
+    Problem::new(c, d)
+        .with_inequalities(a, b)
+        .with_equalities(e, f)
+        .with_bounds(lower, upper)
+}
+
+/// A random infeasible problem: a x >= 1 and -a x >= 0 hidden among feasible random rows.
+fn infeasible(seed: u64) -> (Problem, usize, usize) {
+    let mut p = feasible(seed);
+    let mut r = Rng(seed ^ 0xABCD);
+    let n = p.num_vars();
+    let ma = p.a.nrows();
+    let i1 = (r.next_u64() % (ma as u64 + 1)) as usize;
+    let i2 = (r.next_u64() % (ma as u64 + 2)) as usize;
+    let av = r.col(n, -1.0, 1.0);
+    let mut rows: Vec<(Vec<f64>, f64)> = (0..ma)
+        .map(|i| ((0..n).map(|j| p.a[(i, j)]).collect(), p.b[i]))
+        .collect();
+    rows.insert(i1, ((0..n).map(|j| av[j]).collect(), 1.0));
+    let i2 = i2.min(rows.len());
+    rows.insert(i2, ((0..n).map(|j| -av[j]).collect(), 0.0));
+    let i1 = if i2 <= i1 { i1 + 1 } else { i1 };
+    p.a = Mat::from_fn(rows.len(), n, |i, j| rows[i].0[j]);
+    p.b = Col::from_fn(rows.len(), |i| rows[i].1);
+    (p, i1, i2)
+}
+
+/// The constraints named in `conflicting` as a feasibility problem of their own.
+fn named_rows(p: &Problem, s: &Solution) -> Problem {
+    let n = p.num_vars();
+    let (mut a, mut b, mut e, mut f) = (vec![], vec![], vec![], vec![]);
+    let mut lower = Col::full(n, f64::NEG_INFINITY);
+    let mut upper = Col::full(n, f64::INFINITY);
+    for c in &s.conflicting {
+        match *c {
+            Constraint::Inequality(i) => {
+                a.push((0..n).map(|j| p.a[(i, j)]).collect::<Vec<_>>());
+                b.push(p.b[i]);
+            }
+            Constraint::Equality(i) => {
+                e.push((0..n).map(|j| p.e[(i, j)]).collect::<Vec<_>>());
+                f.push(p.f[i]);
+            }
+            Constraint::Lower(j) => lower[j] = p.lower[j],
+            Constraint::Upper(j) => upper[j] = p.upper[j],
+        }
+    }
+    Problem::feasibility(n)
+        .with_inequalities(
+            Mat::from_fn(a.len(), n, |i, j| a[i][j]),
+            Col::from_fn(b.len(), |i| b[i]),
+        )
+        .with_equalities(
+            Mat::from_fn(e.len(), n, |i, j| e[i][j]),
+            Col::from_fn(f.len(), |i| f[i]),
+        )
+        .with_bounds(lower, upper)
+}
+
+/// A feasible problem and the same problem with one column duplicated (in C, A and E alike, the copy
+/// and the column both unbounded): C loses rank, the optimal value stays.
+fn duplicated(seed: u64) -> (Problem, Problem) {
+    let mut p0 = feasible(seed);
+    let n = p0.num_vars();
+    let k = (seed % n as u64) as usize;
+    // Column k must be unbounded, or the copy would relax its bounds.
+    p0.lower[k] = f64::NEG_INFINITY;
+    p0.upper[k] = f64::INFINITY;
+    let dup =
+        |m: &Mat<f64>| Mat::from_fn(m.nrows(), n + 1, |i, j| m[(i, if j < n { j } else { k })]);
+    let mut p = p0.clone();
+    p.c = dup(&p0.c);
+    p.a = dup(&p0.a);
+    p.e = dup(&p0.e);
+    p.lower = Col::from_fn(n + 1, |j| {
+        if j < n {
+            p0.lower[j]
+        } else {
+            f64::NEG_INFINITY
+        }
+    });
+    p.upper = Col::from_fn(n + 1, |j| if j < n { p0.upper[j] } else { f64::INFINITY });
+    (p0, p)
+}
+
+/// An infeasible problem is reported infeasible by the backend, with named rows that admit no point on
+/// their own (checked by Clarabel).
+fn check_infeasible(
+    name: &str,
+    settings: nmr_control_optimizer::Settings,
+    seed: u64,
+) -> Result<(), TestCaseError> {
+    let (p, i1, i2) = infeasible(seed);
+    let s = p.solve_with(&settings).unwrap();
+    prop_assert!(s.status.is_infeasible(), "{}: status {:?}", name, s.status);
+    prop_assert!(!s.conflicting.is_empty(), "{}: no certificate", name);
+    prop_assert!(s.x.iter().all(|v| v.is_finite()));
+    let sub = named_rows(&p, &s);
+    let check = sub.solve_with(&clarabel()).unwrap();
+    prop_assert!(
+        check.status.is_infeasible(),
+        "{}: rows {:?} (planted {}, {}) are feasible on their own",
+        name,
+        s.conflicting,
+        i1,
+        i2
+    );
+    Ok(())
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / (1.0 + a.abs().max(b.abs()))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn clarabel_satisfies_kkt_on_feasible_problems(seed in any::<u64>()) {
+        let p = feasible(seed);
+        let s = p.solve_with(&clarabel()).unwrap();
+        prop_assert_eq!(s.status, Status::Optimal);
+        if let Err(m) = kkt(&p, &s, 1e-6) {
+            return Err(TestCaseError::fail(format!("clarabel: {m}")));
+        }
+    }
+
+    #[test]
+    fn native_satisfies_kkt_and_matches_clarabel(seed in any::<u64>()) {
+        let p = feasible(seed);
+        let s = p.solve_with(&native()).unwrap();
+        prop_assert_eq!(s.status, Status::Optimal);
+        if let Err(m) = kkt(&p, &s, 1e-8) {
+            return Err(TestCaseError::fail(format!("native: {m}")));
+        }
+        let c = p.solve_with(&clarabel()).unwrap();
+        if c.status == Status::Optimal {
+            prop_assert!(rel(s.objective, c.objective) < 1e-6,
+                "objective {} vs clarabel {}", s.objective, c.objective);
+        }
+    }
+
+    #[test]
+    fn clarabel_certifies_infeasible_problems(seed in any::<u64>()) {
+        check_infeasible("clarabel", clarabel(), seed)?;
+    }
+
+    #[test]
+    fn native_certifies_infeasible_problems(seed in any::<u64>()) {
+        check_infeasible("native", native(), seed)?;
+    }
+
+    #[test]
+    fn warm_and_cold_starts_agree(seed in any::<u64>()) {
+        let p = feasible(seed);
+        let mut r = Rng(seed.rotate_left(17));
+        let mut q = p.clone();
+        for i in 0..q.c.nrows() {
+            for j in 0..q.c.ncols() {
+                q.c[(i, j)] += r.uniform(-1e-2, 1e-2);
+            }
+        }
+        for i in 0..q.a.nrows() {
+            for j in 0..q.a.ncols() {
+                q.a[(i, j)] += r.uniform(-1e-2, 1e-2);
+            }
+            q.b[i] -= 0.05;
+        }
+        let mut warm = Solver::new(native()).unwrap();
+        let mut s = Solution::default();
+        warm.solve(p.as_ref(), &mut s).unwrap();
+        warm.solve(q.as_ref(), &mut s).unwrap();
+        let mut cold_solver = Solver::new(nmr_control_optimizer::Settings {
+            warm_start: false,
+            ..native()
+        })
+        .unwrap();
+        let mut cold = Solution::default();
+        cold_solver.solve(q.as_ref(), &mut cold).unwrap();
+        prop_assert_eq!(s.status, cold.status);
+        if s.status.is_optimal() {
+            prop_assert!(rel(s.objective, cold.objective) < 1e-9);
+            let dx = (0..q.num_vars()).map(|j| (s.x[j] - cold.x[j]).abs()).fold(0.0, f64::max);
+            prop_assert!(dx < 1e-7, "warm and cold x differ by {}", dx);
+        }
+    }
+
+    #[test]
+    fn clarabel_handles_duplicate_columns(seed in any::<u64>()) {
+        let (p0, p) = duplicated(seed);
+        let c = p.solve_with(&clarabel()).unwrap();
+        prop_assert_eq!(c.status, Status::Optimal);
+        let c0 = p0.solve_with(&clarabel()).unwrap();
+        prop_assert!(rel(c.objective, c0.objective) < 1e-6, "{} vs {}", c.objective, c0.objective);
+        if let Err(m) = kkt(&p, &c, 1e-6) {
+            return Err(TestCaseError::fail(format!("clarabel: {m}")));
+        }
+    }
+
+    #[test]
+    fn rank_deficient_problems_give_minimum_norm_x(seed in any::<u64>()) {
+        let (_, p) = duplicated(seed);
+        let c = p.solve_with(&clarabel()).unwrap();
+        prop_assert_eq!(c.status, Status::Optimal);
+        let s = p.solve_with(&native()).unwrap();
+        prop_assert_eq!(s.status, Status::Optimal);
+        prop_assert!(rel(s.objective, c.objective) < 1e-6, "{} vs {}", s.objective, c.objective);
+        prop_assert!(s.x.norm_l2() <= c.x.norm_l2() + 1e-6, "||x|| {} > clarabel {}",
+            s.x.norm_l2(), c.x.norm_l2());
+        prop_assert!(p.as_ref().max_violation(s.x.as_ref()) < 1e-8);
+    }
+}
