@@ -1,28 +1,840 @@
-//! The native solver: an exact, dense, warm-startable active-set method on the least-squares form.
-//! (Being written; see the crate docs for the contract.)
+//! The native solver: an exact, dense, warm-startable dual active-set method (Goldfarb-Idnani) on the
+//! least-squares form.
+//!
+//! # Method
+//!
+//! The problem min ||C z - d||^2 s.t. A z >= b, E z = f, lower <= z <= upper is solved as the quadratic program
+//! min 1/2 z^T H z - (C^T d)^T z with H = C^T C, without ever forming C^T C:
+//!
+//! 1. Householder QR of [C | d] gives R (n x n upper triangular, zero-padded when C has fewer rows than
+//!    columns) and g = (Q^T d)_{1..n}, so that ||C z - d||^2 = ||R z - g||^2 + const and H = R^T R.
+//! 2. If R is rank deficient (a diagonal entry below `rank_tolerance` times the largest, or no objective rows),
+//!    a Tikhonov term eps = 1e-10 max R_ii^2 (eps = 1 with no objective) is added by rotations, R_e^T R_e =
+//!    R^T R + eps I, and proximal-point passes solve min ||C z - d||^2 + eps ||z - z_k||^2 from z_0 = 0 until
+//!    ||R (z_{k+1} - z_k)|| is negligible. Started at 0 this converges to the minimum-norm optimal point when the
+//!    optimal set is affine. R is kept apart from the rotated factor J for the centre solves.
+//! 3. The dual active-set iterations keep J (n x n) with J J^T = H^{-1} and the triangular factor R_act of the
+//!    active normals N (J^T N = [R_act; 0]), updated by plane rotations on every add and drop. Equalities are
+//!    added first and never dropped; bounds are constraints on single variables (their normal is e_j, so J^T e_j
+//!    is a row of J). A constraint is violated when (b_i - a_i z) > feasibility_tolerance (||a_i|| + |b_i|), which
+//!    makes the test invariant to the scaling of rows and separates degenerate vertices from infeasibility.
+//! 4. A violated constraint whose normal lies in the span of the active normals, with no active inequality
+//!    whose multiplier can shrink, proves infeasibility: its normal and the active ones combine to a Farkas
+//!    certificate (reported in `Solution::conflicting`).
+//! 5. Warm start: the previous active set is re-added (dependent or now invalid constraints are skipped), the
+//!    equality-constrained optimum is computed, and negative multipliers are dropped one at a time before the
+//!    iterations continue. It is only a hint: cold and warm solves reach the same optimum.
+//!
+//! Contradictory equalities (a dependent equality row with a different right-hand side) are replaced by the
+//! least-squares compromise f' = E z*, z* minimising ||E z - f|| (as LSEI's MODE 1), and the rest of the problem is
+//! solved on E z = f'.
+//!
+//! The solver allocates only when a problem's size grows beyond every previous one.
 
-use crate::{Error, ProblemRef, Settings, Solution};
+mod factor;
+mod kernels;
+
+use faer::ColRef;
+
+use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
+
+use factor::{
+    add_tikhonov, householder_qr, rotate_columns, solve_upper, solve_upper_transpose, upper_inverse,
+};
+use kernels::{axpy, dot, givens, norm2};
+
+/// Relative size of the Tikhonov term for a rank-deficient C (times max R_ii^2).
+const TIKHONOV: f64 = 1e-10;
+/// Maximum number of proximal-point passes for a rank-deficient C.
+const MAX_PASSES: usize = 100;
+/// Proximal passes stop when ||R (z_{k+1} - z_k)|| is below this times the scale of R z and g.
+const PASS_TOL: f64 = 1e-13;
+
+/// Outcome of one run of the active-set iterations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Outcome {
+    Optimal,
+    Infeasible,
+    IterationLimit,
+}
 
 /// The active-set solver's workspace and warm start.
 #[derive(Debug, Default)]
-pub struct ActiveSetSolver {}
+pub struct ActiveSetSolver {
+    n: usize,
+    ma: usize,
+    me: usize,
+    mc: usize,
+    /// [C | d] then its QR, mc x (n+1) column-major.
+    qr: Vec<f64>,
+    /// R of C (n x n, column-major).
+    r: Vec<f64>,
+    /// g = (Q^T d)_{1..n}.
+    g: Vec<f64>,
+    /// The factor of H: R, or R_e with the Tikhonov term.
+    re: Vec<f64>,
+    /// J (n x n, column-major), J J^T = H^{-1}.
+    jm: Vec<f64>,
+    /// R_act (n x n, column-major, the leading q x q used).
+    ra: Vec<f64>,
+    /// A row-major (ma x n), b, row norms.
+    arow: Vec<f64>,
+    bvec: Vec<f64>,
+    anorm: Vec<f64>,
+    /// E row-major (me x n), f (possibly replaced by a least-squares compromise), row norms.
+    erow: Vec<f64>,
+    fvec: Vec<f64>,
+    enorm: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    /// The active set (constraint ids), its multipliers, and membership flags (per id).
+    active: Vec<usize>,
+    u: Vec<f64>,
+    is_active: Vec<bool>,
+    /// Number of equalities at the head of the active set.
+    q_eq: usize,
+    eq_dep: Vec<bool>,
+    x: Vec<f64>,
+    xunc: Vec<f64>,
+    zk: Vec<f64>,
+    dv: Vec<f64>,
+    zv: Vec<f64>,
+    rv: Vec<f64>,
+    tmp: Vec<f64>,
+    tmp2: Vec<f64>,
+    /// Least-squares compromise work: (me + n) x (n + 1).
+    lsq: Vec<f64>,
+    /// The previous solve's active set and its sizes.
+    warm: Vec<usize>,
+    warm_dims: Option<(usize, usize, usize)>,
+    iterations: usize,
+    max_iterations: usize,
+    feas_tol: f64,
+    dep_tol: f64,
+}
+
+fn grow(v: &mut Vec<f64>, len: usize) {
+    if v.len() != len {
+        v.resize(len, 0.0);
+    }
+}
 
 impl ActiveSetSolver {
     /// An empty workspace (sized on the first solve).
     pub fn new() -> Self {
-        ActiveSetSolver {}
+        ActiveSetSolver::default()
     }
 
     /// Forgets the warm start.
-    pub fn forget_warm_start(&mut self) {}
+    pub fn forget_warm_start(&mut self) {
+        self.warm.clear();
+        self.warm_dims = None;
+    }
+
+    // ----- constraint ids: 0..ma rows of A, ma..ma+n lower bounds, ma+n..ma+2n upper bounds,
+    // ma+2n..ma+2n+me equalities.
+
+    fn constraint_of(&self, id: usize) -> Constraint {
+        let (n, ma) = (self.n, self.ma);
+        if id < ma {
+            Constraint::Inequality(id)
+        } else if id < ma + n {
+            Constraint::Lower(id - ma)
+        } else if id < ma + 2 * n {
+            Constraint::Upper(id - ma - n)
+        } else {
+            Constraint::Equality(id - ma - 2 * n)
+        }
+    }
+
+    /// n_id . v
+    #[inline]
+    fn ndot(&self, id: usize, v: &[f64]) -> f64 {
+        let (n, ma) = (self.n, self.ma);
+        if id < ma {
+            dot(&self.arow[id * n..id * n + n], v)
+        } else if id < ma + n {
+            v[id - ma]
+        } else if id < ma + 2 * n {
+            -v[id - ma - n]
+        } else {
+            let i = id - ma - 2 * n;
+            dot(&self.erow[i * n..i * n + n], v)
+        }
+    }
+
+    /// (rhs, row norm) of constraint id.
+    #[inline]
+    fn rhs_norm(&self, id: usize) -> (f64, f64) {
+        let (n, ma) = (self.n, self.ma);
+        if id < ma {
+            (self.bvec[id], self.anorm[id])
+        } else if id < ma + n {
+            (self.lo[id - ma], 1.0)
+        } else if id < ma + 2 * n {
+            (-self.hi[id - ma - n], 1.0)
+        } else {
+            let i = id - ma - 2 * n;
+            (self.fvec[i], self.enorm[i])
+        }
+    }
+
+    /// dv <- J^T n_id.
+    fn fill_dv(&mut self, id: usize) {
+        let (n, ma) = (self.n, self.ma);
+        if id < ma {
+            let row = &self.arow[id * n..id * n + n];
+            for k in 0..n {
+                self.dv[k] = dot(&self.jm[k * n..k * n + n], row);
+            }
+        } else if id < ma + n {
+            let j = id - ma;
+            for k in 0..n {
+                self.dv[k] = self.jm[k * n + j];
+            }
+        } else if id < ma + 2 * n {
+            let j = id - ma - n;
+            for k in 0..n {
+                self.dv[k] = -self.jm[k * n + j];
+            }
+        } else {
+            let i = id - ma - 2 * n;
+            let row = &self.erow[i * n..i * n + n];
+            for k in 0..n {
+                self.dv[k] = dot(&self.jm[k * n..k * n + n], row);
+            }
+        }
+    }
+
+    /// With dv = J^T n filled: whether n is (numerically) in the span of the active normals.
+    fn dv_dependent(&self) -> (bool, f64) {
+        let q = self.active.len();
+        let d2 = norm2(&self.dv[q..self.n]);
+        let d = norm2(&self.dv[..self.n]);
+        (d2 <= self.dep_tol * d || d2 == 0.0, d2)
+    }
+
+    /// Appends constraint id to the factor (dv = J^T n_id must be filled and independent).
+    fn add_to_factor(&mut self, id: usize) {
+        let n = self.n;
+        let q = self.active.len();
+        for k in (q + 1..n).rev() {
+            let b = self.dv[k];
+            if b == 0.0 {
+                continue;
+            }
+            let (c, s, h) = givens(self.dv[k - 1], b);
+            self.dv[k - 1] = h;
+            self.dv[k] = 0.0;
+            rotate_columns(&mut self.jm, n, k - 1, k, c, s);
+        }
+        self.ra[q * n..q * n + q + 1].copy_from_slice(&self.dv[..q + 1]);
+        self.active.push(id);
+        self.is_active[id] = true;
+    }
+
+    /// Removes the active constraint at position l (its multiplier too).
+    fn drop_from_factor(&mut self, l: usize) {
+        let n = self.n;
+        let q = self.active.len();
+        let id = self.active.remove(l);
+        self.u.remove(l);
+        self.is_active[id] = false;
+        // Shift columns l+1..q of R_act left.
+        for j in l..q - 1 {
+            let (a, b) = self.ra.split_at_mut((j + 1) * n);
+            a[j * n..j * n + j + 2].copy_from_slice(&b[..j + 2]);
+        }
+        // Restore the triangle: column j has a sub-diagonal entry at row j+1.
+        for j in l..q - 1 {
+            let a = self.ra[j * n + j];
+            let b = self.ra[j * n + j + 1];
+            if b == 0.0 {
+                continue;
+            }
+            let (c, s, h) = givens(a, b);
+            self.ra[j * n + j] = h;
+            self.ra[j * n + j + 1] = 0.0;
+            for k in j + 1..q - 1 {
+                let (x, y) = (self.ra[k * n + j], self.ra[k * n + j + 1]);
+                self.ra[k * n + j] = c * x + s * y;
+                self.ra[k * n + j + 1] = c * y - s * x;
+            }
+            rotate_columns(&mut self.jm, n, j, j + 1, c, s);
+        }
+    }
+
+    /// x and u from the current factor: the optimum subject to the active constraints held as equalities.
+    fn solve_eqp(&mut self) {
+        let n = self.n;
+        let q = self.active.len();
+        for j in 0..q {
+            let id = self.active[j];
+            let (b, _) = self.rhs_norm(id);
+            self.rv[j] = b - self.ndot(id, &self.xunc);
+        }
+        solve_upper_transpose(&self.ra, n, q, &mut self.rv);
+        self.x[..n].copy_from_slice(&self.xunc[..n]);
+        for j in 0..q {
+            axpy(self.rv[j], &self.jm[j * n..j * n + n], &mut self.x[..n]);
+        }
+        solve_upper(&self.ra, n, q, &mut self.rv);
+        self.u[..q].copy_from_slice(&self.rv[..q]);
+    }
+
+    /// solve_eqp, then drop negative inequality multipliers one at a time.
+    fn solve_eqp_dual_feasible(&mut self) {
+        loop {
+            self.solve_eqp();
+            let q = self.active.len();
+            let mut worst = 0.0;
+            let mut l = usize::MAX;
+            let umax = self.u[..q].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for j in self.q_eq..q {
+                if self.u[j] < -1e-14 * umax && self.u[j] < worst {
+                    worst = self.u[j];
+                    l = j;
+                }
+            }
+            if l == usize::MAX {
+                for j in self.q_eq..q {
+                    if self.u[j] < 0.0 {
+                        self.u[j] = 0.0;
+                    }
+                }
+                return;
+            }
+            self.drop_from_factor(l);
+            self.iterations += 1;
+        }
+    }
+
+    /// The most violated inactive inequality or bound at x, or None.
+    fn most_violated(&self) -> Option<(usize, f64)> {
+        let (n, ma) = (self.n, self.ma);
+        let mut best = None;
+        let mut worst = 0.0;
+        for i in 0..ma {
+            if self.is_active[i] {
+                continue;
+            }
+            let s = dot(&self.arow[i * n..i * n + n], &self.x[..n]) - self.bvec[i];
+            if s < 0.0 {
+                let nrm = self.anorm[i];
+                if -s > self.feas_tol * (nrm + self.bvec[i].abs()) {
+                    let v = if nrm > 0.0 { -s / nrm } else { -s };
+                    if v > worst {
+                        worst = v;
+                        best = Some((i, s));
+                    }
+                }
+            }
+        }
+        for j in 0..n {
+            let xj = self.x[j];
+            let lo = self.lo[j];
+            if lo > f64::NEG_INFINITY && !self.is_active[ma + j] {
+                let s = xj - lo;
+                if -s > self.feas_tol * (1.0 + lo.abs()) && -s > worst {
+                    worst = -s;
+                    best = Some((ma + j, s));
+                }
+            }
+            let hi = self.hi[j];
+            if hi < f64::INFINITY && !self.is_active[ma + n + j] {
+                let s = hi - xj;
+                if -s > self.feas_tol * (1.0 + hi.abs()) && -s > worst {
+                    worst = -s;
+                    best = Some((ma + n + j, s));
+                }
+            }
+        }
+        best
+    }
+
+    /// The dual active-set iterations from a dual-feasible start (x optimal on the active set, u >= 0).
+    fn iterate(&mut self, out: &mut Solution) -> Outcome {
+        let n = self.n;
+        let mut refreshed = false;
+        loop {
+            let Some((p, mut sp)) = self.most_violated() else {
+                if refreshed {
+                    return Outcome::Optimal;
+                }
+                // Recompute x from the factor to shed the drift of the incremental steps, then re-check.
+                self.solve_eqp_dual_feasible();
+                refreshed = true;
+                continue;
+            };
+            refreshed = false;
+            let mut up = 0.0;
+            loop {
+                if self.iterations >= self.max_iterations {
+                    return Outcome::IterationLimit;
+                }
+                let q = self.active.len();
+                self.fill_dv(p);
+                let (dependent, d2) = self.dv_dependent();
+                // r = R_act^{-1} d1
+                self.rv[..q].copy_from_slice(&self.dv[..q]);
+                solve_upper(&self.ra, n, q, &mut self.rv);
+                let mut t1 = f64::INFINITY;
+                let mut l = usize::MAX;
+                for j in self.q_eq..q {
+                    let rj = self.rv[j];
+                    if rj > 0.0 {
+                        let t = self.u[j] / rj;
+                        if t < t1 {
+                            t1 = t;
+                            l = j;
+                        }
+                    }
+                }
+                let t2 = if dependent {
+                    f64::INFINITY
+                } else {
+                    -sp / (d2 * d2)
+                };
+                let t = t1.min(t2);
+                if t == f64::INFINITY {
+                    self.certificate(p, out);
+                    return Outcome::Infeasible;
+                }
+                for j in 0..q {
+                    self.u[j] -= t * self.rv[j];
+                }
+                up += t;
+                if dependent {
+                    self.u[l] = 0.0;
+                    self.drop_from_factor(l);
+                    self.iterations += 1;
+                    continue;
+                }
+                // z = J2 d2
+                self.zv[..n].fill(0.0);
+                for k in q..n {
+                    axpy(self.dv[k], &self.jm[k * n..k * n + n], &mut self.zv[..n]);
+                }
+                axpy(t, &self.zv[..n], &mut self.x[..n]);
+                if t2 <= t1 {
+                    self.add_to_factor(p);
+                    self.u.push(up);
+                    self.iterations += 1;
+                    break;
+                }
+                self.u[l] = 0.0;
+                self.drop_from_factor(l);
+                self.iterations += 1;
+                let (b, _) = self.rhs_norm(p);
+                sp = self.ndot(p, &self.x) - b;
+                if sp >= 0.0 {
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Fills out.conflicting for the violated constraint p whose normal is sum_j r_j n_j over the active set
+    /// with r_j <= 0 for every active inequality (rv holds r).
+    fn certificate(&self, p: usize, out: &mut Solution) {
+        out.conflicting.clear();
+        out.conflicting.push(self.constraint_of(p));
+        let q = self.active.len();
+        let rmax = self.rv[..q].iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        for j in 0..q {
+            if self.rv[j].abs() > 1e-12 * rmax {
+                out.conflicting.push(self.constraint_of(self.active[j]));
+            }
+        }
+    }
+
+    /// Copies the data and factors C. Returns (rank_deficient, eps).
+    fn setup(&mut self, p: &ProblemRef<'_>, s: &Settings) -> (bool, f64) {
+        let n = p.num_vars();
+        let (mc, ma, me) = (p.c.nrows(), p.a.nrows(), p.e.nrows());
+        self.n = n;
+        self.mc = mc;
+        self.ma = ma;
+        self.me = me;
+        self.max_iterations = s.max_iterations;
+        self.feas_tol = s.feasibility_tolerance;
+        self.dep_tol = s.rank_tolerance;
+        grow(&mut self.qr, mc * (n + 1));
+        for j in 0..n {
+            let col = p.c.col(j);
+            for i in 0..mc {
+                self.qr[j * mc + i] = col[i];
+            }
+        }
+        for i in 0..mc {
+            self.qr[n * mc + i] = p.d[i];
+        }
+        householder_qr(&mut self.qr, mc, n + 1, n);
+        grow(&mut self.r, n * n);
+        grow(&mut self.g, n);
+        self.r.fill(0.0);
+        self.g.fill(0.0);
+        let k = mc.min(n);
+        for j in 0..n {
+            let top = (j + 1).min(k);
+            self.r[j * n..j * n + top].copy_from_slice(&self.qr[j * mc..j * mc + top]);
+        }
+        self.g[..k].copy_from_slice(&self.qr[n * mc..n * mc + k]);
+        let mut rmax: f64 = 0.0;
+        let mut rmin = f64::INFINITY;
+        for j in 0..n {
+            let v = self.r[j * n + j].abs();
+            rmax = rmax.max(v);
+            rmin = rmin.min(v);
+        }
+        let rank_def = n > 0 && (rmax == 0.0 || rmin <= s.rank_tolerance * rmax);
+        let eps = if rmax == 0.0 {
+            1.0
+        } else {
+            TIKHONOV * rmax * rmax
+        };
+        grow(&mut self.re, n * n);
+        self.re.copy_from_slice(&self.r);
+        grow(&mut self.tmp, n.max(me) + n + 1);
+        grow(&mut self.tmp2, n + 1);
+        if rank_def {
+            add_tikhonov(&mut self.re, n, eps, &mut self.tmp);
+        }
+        grow(&mut self.jm, n * n);
+        upper_inverse(&self.re, n, &mut self.jm);
+        grow(&mut self.ra, n * n);
+
+        grow(&mut self.arow, ma * n);
+        grow(&mut self.bvec, ma);
+        grow(&mut self.anorm, ma);
+        for j in 0..n {
+            let col = p.a.col(j);
+            for i in 0..ma {
+                self.arow[i * n + j] = col[i];
+            }
+        }
+        for i in 0..ma {
+            self.bvec[i] = p.b[i];
+            self.anorm[i] = norm2(&self.arow[i * n..i * n + n]);
+        }
+        grow(&mut self.erow, me * n);
+        grow(&mut self.fvec, me);
+        grow(&mut self.enorm, me);
+        for j in 0..n {
+            let col = p.e.col(j);
+            for i in 0..me {
+                self.erow[i * n + j] = col[i];
+            }
+        }
+        for i in 0..me {
+            self.fvec[i] = p.f[i];
+            self.enorm[i] = norm2(&self.erow[i * n..i * n + n]);
+        }
+        grow(&mut self.lo, n);
+        grow(&mut self.hi, n);
+        for j in 0..n {
+            self.lo[j] = p.lower[j];
+            self.hi[j] = p.upper[j];
+        }
+        for v in [
+            &mut self.x,
+            &mut self.xunc,
+            &mut self.zk,
+            &mut self.dv,
+            &mut self.zv,
+            &mut self.rv,
+        ] {
+            grow(v, n.max(1));
+        }
+        let nid = ma + 2 * n + me;
+        if self.is_active.len() != nid {
+            self.is_active.resize(nid, false);
+        }
+        if self.eq_dep.len() != me {
+            self.eq_dep.resize(me, false);
+        }
+        if self.active.capacity() < n + 1 {
+            self.active.reserve(n + 1 - self.active.len());
+        }
+        if self.u.capacity() < n + 1 {
+            self.u.reserve(n + 1 - self.u.len());
+        }
+        if self.warm.capacity() < n + 1 {
+            self.warm.reserve(n + 1 - self.warm.len());
+        }
+        (rank_def, eps)
+    }
+
+    /// Resets the factor to J = R_e^{-1} with an empty active set.
+    fn reset_factor(&mut self) {
+        let n = self.n;
+        upper_inverse(&self.re, n, &mut self.jm);
+        for &id in &self.active {
+            self.is_active[id] = false;
+        }
+        self.active.clear();
+        self.u.clear();
+        self.q_eq = 0;
+    }
+
+    /// Adds the equalities and the warm constraints to an empty factor. Returns whether a dependent equality
+    /// is inconsistent with the earlier ones (then out.conflicting holds the certificate: that row and the
+    /// equalities it combines).
+    fn build_active(&mut self, use_warm: bool, out: &mut Solution) -> bool {
+        let (n, ma, me) = (self.n, self.ma, self.me);
+        let mut bad = false;
+        for i in 0..me {
+            let id = ma + 2 * n + i;
+            self.fill_dv(id);
+            let (dep, _) = self.dv_dependent();
+            self.eq_dep[i] = dep;
+            if dep {
+                let q = self.active.len();
+                self.rv[..q].copy_from_slice(&self.dv[..q]);
+                solve_upper(&self.ra, n, q, &mut self.rv);
+                let mut comb = 0.0;
+                let mut scale = self.fvec[i].abs() + self.enorm[i];
+                for j in 0..q {
+                    let fj = self.fvec[self.active[j] - ma - 2 * n];
+                    comb += self.rv[j] * fj;
+                    scale += (self.rv[j] * fj).abs();
+                }
+                if (self.fvec[i] - comb).abs() > self.feas_tol * scale && !bad {
+                    bad = true;
+                    if out.conflicting.is_empty() {
+                        self.certificate(id, out);
+                    }
+                }
+            } else {
+                self.add_to_factor(id);
+                self.u.push(0.0);
+            }
+        }
+        self.q_eq = self.active.len();
+        if use_warm {
+            for w in 0..self.warm.len() {
+                let id = self.warm[w];
+                if id >= ma + 2 * n || self.is_active[id] {
+                    continue;
+                }
+                if id >= ma && id < ma + n && self.lo[id - ma] == f64::NEG_INFINITY {
+                    continue;
+                }
+                if id >= ma + n && self.hi[id - ma - n] == f64::INFINITY {
+                    continue;
+                }
+                if self.active.len() >= n {
+                    break;
+                }
+                self.fill_dv(id);
+                let (dep, _) = self.dv_dependent();
+                if !dep {
+                    self.add_to_factor(id);
+                    self.u.push(0.0);
+                }
+            }
+        }
+        bad
+    }
+
+    /// x_unc for the proximal centre zk: zk + H_e^{-1} R^T (g - R zk) (full rank: R^{-1} g).
+    fn unconstrained(&mut self, rank_def: bool) {
+        let n = self.n;
+        if !rank_def {
+            self.xunc[..n].copy_from_slice(&self.g[..n]);
+            solve_upper(&self.r, n, n, &mut self.xunc);
+            return;
+        }
+        // t = g - R zk
+        for i in 0..n {
+            let mut s = self.g[i];
+            for j in i..n {
+                s -= self.r[j * n + i] * self.zk[j];
+            }
+            self.tmp[i] = s;
+        }
+        // v = R^T t
+        for j in 0..n {
+            self.tmp2[j] = dot(&self.r[j * n..j * n + j + 1], &self.tmp[..j + 1]);
+        }
+        solve_upper_transpose(&self.re, n, n, &mut self.tmp2);
+        solve_upper(&self.re, n, n, &mut self.tmp2);
+        for j in 0..n {
+            self.xunc[j] = self.zk[j] + self.tmp2[j];
+        }
+    }
+
+    /// ||R v|| for v = x - zk, and max(||R x||, ||g||).
+    fn pass_change(&mut self) -> (f64, f64) {
+        let n = self.n;
+        let mut num = 0.0;
+        let mut rx = 0.0;
+        for i in 0..n {
+            let mut a = 0.0;
+            let mut b = 0.0;
+            for j in i..n {
+                let rij = self.r[j * n + i];
+                a += rij * (self.x[j] - self.zk[j]);
+                b += rij * self.x[j];
+            }
+            num += a * a;
+            rx += b * b;
+        }
+        let g = norm2(&self.g[..n]);
+        (num.sqrt(), rx.sqrt().max(g))
+    }
+
+    /// One complete solve of the problem held in the workspace (with fvec possibly replaced). Returns the
+    /// outcome and whether a dependent equality was inconsistent.
+    fn run(&mut self, rank_def: bool, use_warm: bool, out: &mut Solution) -> (Outcome, bool) {
+        let n = self.n;
+        self.reset_factor();
+        let eq_bad = self.build_active(use_warm, out);
+        if eq_bad {
+            return (Outcome::Optimal, true);
+        }
+        self.zk[..n].fill(0.0);
+        let mut outcome;
+        let mut pass = 0;
+        loop {
+            self.unconstrained(rank_def);
+            self.solve_eqp_dual_feasible();
+            outcome = self.iterate(out);
+            if outcome != Outcome::Optimal || !rank_def {
+                break;
+            }
+            let (chg, scale) = self.pass_change();
+            pass += 1;
+            if chg <= PASS_TOL * scale || chg == 0.0 || pass >= MAX_PASSES {
+                break;
+            }
+            self.zk[..n].copy_from_slice(&self.x[..n]);
+        }
+        (outcome, false)
+    }
+
+    /// Replaces fvec by E z*, z* a least-squares solution of E z = f (proximal passes on
+    /// ||E z - f||^2 + eps ||z - z_k||^2).
+    fn equality_compromise(&mut self) {
+        let (n, me) = (self.n, self.me);
+        let m = me + n;
+        grow(&mut self.lsq, m * (n + 1));
+        let mut emax: f64 = 0.0;
+        for i in 0..me {
+            emax = emax.max(self.enorm[i]);
+        }
+        let se = (TIKHONOV.sqrt()) * emax.max(f64::MIN_POSITIVE);
+        self.zk[..n].fill(0.0);
+        for _ in 0..20 {
+            // [E | f - E zk; se I | 0]
+            self.lsq.fill(0.0);
+            for i in 0..me {
+                let row = &self.erow[i * n..i * n + n];
+                for j in 0..n {
+                    self.lsq[j * m + i] = row[j];
+                }
+                self.lsq[n * m + i] = self.fvec[i] - dot(row, &self.zk[..n]);
+            }
+            for j in 0..n {
+                self.lsq[j * m + me + j] = se;
+            }
+            householder_qr(&mut self.lsq, m, n + 1, n);
+            for j in 0..n {
+                self.tmp[j] = self.lsq[n * m + j];
+            }
+            // Solve the n x n triangle (leading dimension m).
+            for j in (0..n).rev() {
+                let piv = self.lsq[j * m + j];
+                let xj = if piv != 0.0 { self.tmp[j] / piv } else { 0.0 };
+                self.tmp[j] = xj;
+                for i in 0..j {
+                    self.tmp[i] -= xj * self.lsq[j * m + i];
+                }
+            }
+            let step = norm2(&self.tmp[..n]);
+            for j in 0..n {
+                self.zk[j] += self.tmp[j];
+            }
+            if step <= 1e-15 * norm2(&self.zk[..n]) {
+                break;
+            }
+        }
+        for i in 0..me {
+            self.fvec[i] = dot(&self.erow[i * n..i * n + n], &self.zk[..n]);
+        }
+    }
 
     /// Solves a validated problem.
     pub fn solve(
         &mut self,
-        _p: ProblemRef<'_>,
-        _s: &Settings,
-        _out: &mut Solution,
+        p: ProblemRef<'_>,
+        s: &Settings,
+        out: &mut Solution,
     ) -> Result<(), Error> {
-        Err(Error::Protocol("the active-set backend is not built yet"))
+        let (rank_def, _eps) = self.setup(&p, s);
+        let (n, ma, me) = (self.n, self.ma, self.me);
+        out.reset(n, ma, me);
+        self.iterations = 0;
+        let dims = (n, ma, me);
+        let use_warm = s.warm_start && self.warm_dims == Some(dims) && !self.warm.is_empty();
+        let (mut outcome, eq_bad) = self.run(rank_def, use_warm, out);
+        let mut eq_contradiction = false;
+        if eq_bad {
+            eq_contradiction = true;
+            self.equality_compromise();
+            let (o, still_bad) = self.run(rank_def, use_warm, out);
+            outcome = o;
+            if still_bad {
+                // Should not happen after the compromise; treat the remaining rows as consistent.
+                outcome = Outcome::Optimal;
+            }
+        }
+        out.iterations = self.iterations;
+        match outcome {
+            Outcome::Infeasible => {
+                out.status = if eq_contradiction {
+                    Status::ContradictoryBoth
+                } else {
+                    Status::ContradictoryInequalities
+                };
+                out.x.fill(0.0);
+                out.objective = p.objective(out.x.as_ref());
+                self.warm.clear();
+                self.warm_dims = None;
+                return Ok(());
+            }
+            Outcome::IterationLimit => out.status = Status::IterationLimit,
+            Outcome::Optimal => {
+                out.status = if eq_contradiction {
+                    Status::ContradictoryEqualities
+                } else {
+                    Status::Optimal
+                };
+            }
+        }
+        for j in 0..n {
+            let v = self.x[j];
+            out.x[j] = if v.is_finite() { v } else { 0.0 };
+        }
+        for (k, &id) in self.active.iter().enumerate() {
+            let uk = self.u[k];
+            match self.constraint_of(id) {
+                Constraint::Inequality(i) => out.inequality_multipliers[i] = uk,
+                Constraint::Equality(i) => out.equality_multipliers[i] = uk,
+                Constraint::Lower(j) => out.bound_multipliers[j] = uk,
+                Constraint::Upper(j) => out.bound_multipliers[j] = -uk,
+            }
+            out.active_set.push(self.constraint_of(id));
+        }
+        let xr: ColRef<'_, f64> = out.x.as_ref();
+        out.objective = p.objective(xr);
+        self.warm.clear();
+        for &id in &self.active {
+            if id < ma + 2 * n {
+                self.warm.push(id);
+            }
+        }
+        self.warm_dims = Some(dims);
+        Ok(())
     }
 }

@@ -1,0 +1,81 @@
+//! Hand-written dense kernels on raw slices.
+//!
+//! At the sizes of a control tableau (n = 6..40) faer's generic kernels carry set-up overhead (views, strides,
+//! dispatch) that costs more than the arithmetic, so the inner loops of the solver are plain slice loops. They use
+//! `a * b + c` with several independent accumulators rather than `f64::mul_add`, which is a slow library call in a
+//! default release build without FMA hardware enabled.
+
+/// x . y over the common length, with four accumulators.
+#[inline]
+pub fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len().min(y.len());
+    let (x, y) = (&x[..n], &y[..n]);
+    let mut s0 = 0.0;
+    let mut s1 = 0.0;
+    let mut s2 = 0.0;
+    let mut s3 = 0.0;
+    let mut xc = x.chunks_exact(4);
+    let mut yc = y.chunks_exact(4);
+    for (a, b) in (&mut xc).zip(&mut yc) {
+        s0 += a[0] * b[0];
+        s1 += a[1] * b[1];
+        s2 += a[2] * b[2];
+        s3 += a[3] * b[3];
+    }
+    for (a, b) in xc.remainder().iter().zip(yc.remainder()) {
+        s0 += a * b;
+    }
+    (s0 + s1) + (s2 + s3)
+}
+
+/// y += alpha x over the common length.
+#[inline]
+pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// The Euclidean norm, scaled against overflow and underflow.
+#[inline]
+pub fn norm2(x: &[f64]) -> f64 {
+    let mut scale: f64 = 0.0;
+    for v in x {
+        scale = scale.max(v.abs());
+    }
+    if scale == 0.0 || !scale.is_finite() {
+        return scale;
+    }
+    let inv = 1.0 / scale;
+    let mut s = 0.0;
+    for v in x {
+        let t = v * inv;
+        s += t * t;
+    }
+    scale * s.sqrt()
+}
+
+/// Applies the plane rotation [c s; -s c] to the pair of slices (a, b): a <- c a + s b, b <- -s a + c b.
+#[inline]
+pub fn rotate(c: f64, s: f64, a: &mut [f64], b: &mut [f64]) {
+    for (ai, bi) in a.iter_mut().zip(b.iter_mut()) {
+        let (x, y) = (*ai, *bi);
+        *ai = c * x + s * y;
+        *bi = c * y - s * x;
+    }
+}
+
+/// A rotation (c, s, h) with c a + s b = h = hypot(a, b) and -s a + c b = 0.
+#[inline]
+pub fn givens(a: f64, b: f64) -> (f64, f64, f64) {
+    if b == 0.0 {
+        if a >= 0.0 {
+            (1.0, 0.0, a)
+        } else {
+            (-1.0, 0.0, -a)
+        }
+    } else {
+        let h = a.hypot(b);
+        (a / h, b / h, h)
+    }
+}
