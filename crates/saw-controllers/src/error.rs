@@ -39,6 +39,26 @@ pub enum Error {
         /// Where.
         what: &'static str,
     },
+    /// A kinematics a fixture reads holds a NaN or an infinity (frame, twist or Jacobian).
+    #[error("non-finite value in kinematics {0:?}")]
+    NonFiniteKinematics(crate::KinematicsId),
+    /// A joint state a fixture reads holds a NaN or an infinity.
+    #[error("non-finite value in joint state {0:?}")]
+    NonFiniteJointState(crate::JointStateId),
+    /// A sensor a fixture reads holds a NaN or an infinity.
+    #[error("non-finite value in sensor {0:?}")]
+    NonFiniteSensor(crate::SensorId),
+    /// A fixture wrote a NaN or an infinity into its block (or a negative or NaN slack limit).
+    #[error("non-finite value in the {part} at row {row}, column {col} of the fixture's block")]
+    NonFiniteRow {
+        /// "objective", "inequality", "equality", "slack costs" or "slack limits".
+        part: &'static str,
+        /// Row within the fixture's block.
+        row: usize,
+        /// Column (x columns first, then the fixture's slack columns; the right-hand side is column
+        /// num_vars + slacks).
+        col: usize,
+    },
     /// A fixture was used before `initialize` resolved its names.
     #[error("fixture not initialised: call initialize first")]
     NotInitialized,

@@ -5,6 +5,7 @@
 //! trait and the original's data model, the fail-safe per-cycle controller, and a library of ready fixtures.
 //! A re-creation of JHU's sawControllers / sawConstraintController.
 
+pub mod controller;
 pub mod fixtures;
 pub mod geometry;
 pub mod state;
@@ -12,11 +13,14 @@ pub mod vf;
 
 mod error;
 
+pub use controller::{
+    Command, Conflict, Controller, CycleStatus, LocalConstraint, Placement, Report,
+};
 pub use error::Error;
 pub use state::{
     JointState, JointStateId, Kinematics, KinematicsId, KinematicsSource, SensorId, SensorValue,
     State,
 };
-pub use vf::{Context, Fixture, Mode};
+pub use vf::{ConstantFixture, Context, Fixture, Mode, Reads, VfData, VfDataPiece};
 
 pub use nmr_control_optimizer::{Block, BlockSize, Rows};

@@ -59,6 +59,17 @@ impl Kinematics {
         self.frame.translation.vector
     }
 
+    /// True when the frame, the twist and the Jacobian hold only finite numbers.
+    pub fn is_finite(&self) -> bool {
+        let t = &self.frame.translation.vector;
+        let r = self.frame.rotation.coords;
+        t.iter().all(|v| v.is_finite())
+            && r.iter().all(|v| v.is_finite())
+            && self.linear_velocity.iter().all(|v| v.is_finite())
+            && self.angular_velocity.iter().all(|v| v.is_finite())
+            && self.jacobian.iter().all(|v| v.is_finite())
+    }
+
     /// Number of Jacobian columns.
     pub fn num_joints(&self) -> usize {
         self.jacobian.ncols()

@@ -1,5 +1,7 @@
 //! [`State`]: the robot's joint states, kinematics and sensors, keyed by name, updated in place every cycle.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use nalgebra::Isometry3;
 
 use super::{JointState, Kinematics, KinematicsSource, SensorValue};
@@ -15,18 +17,47 @@ pub struct JointStateId(pub(crate) usize);
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct SensorId(pub(crate) usize);
 
+/// Source of layout stamps: every new store and every addition gets a stamp no other layout has.
+static NEXT_LAYOUT: AtomicU64 = AtomicU64::new(1);
+
+fn next_layout() -> u64 {
+    NEXT_LAYOUT.fetch_add(1, Ordering::Relaxed)
+}
+
 /// The store of named state. Adding is set-up (may allocate); reading and updating through ids is not.
-#[derive(Debug, Clone, Default)]
+///
+/// Ids are indices into the store: an id resolved in one store is valid in that store and in its clones.
+/// [`layout`](Self::layout) tells whether the set of objects changed since ids were resolved.
+#[derive(Debug, Clone)]
 pub struct State {
     joint_states: Vec<JointState>,
     kinematics: Vec<Kinematics>,
     sensors: Vec<SensorValue>,
+    layout: u64,
+}
+
+impl Default for State {
+    fn default() -> Self {
+        State {
+            joint_states: Vec::new(),
+            kinematics: Vec::new(),
+            sensors: Vec::new(),
+            layout: next_layout(),
+        }
+    }
 }
 
 impl State {
     /// An empty store.
     pub fn new() -> Self {
         State::default()
+    }
+
+    /// A stamp of the store's layout (which objects it holds, under which ids). It changes whenever an object
+    /// is added, and two stores built separately never share one; a clone keeps it (same ids). The controller
+    /// re-resolves its fixtures' names when it changes.
+    pub fn layout(&self) -> u64 {
+        self.layout
     }
 
     /// Adds a joint state (its name must be new).
@@ -38,6 +69,7 @@ impl State {
             });
         }
         self.joint_states.push(js);
+        self.layout = next_layout();
         Ok(JointStateId(self.joint_states.len() - 1))
     }
 
@@ -54,6 +86,7 @@ impl State {
             self.kinematics_id(base)?;
         }
         self.kinematics.push(kin);
+        self.layout = next_layout();
         let id = KinematicsId(self.kinematics.len() - 1);
         self.update_offsets();
         Ok(id)
@@ -85,6 +118,7 @@ impl State {
             });
         }
         self.sensors.push(s);
+        self.layout = next_layout();
         Ok(SensorId(self.sensors.len() - 1))
     }
 
@@ -116,6 +150,9 @@ impl State {
     }
 
     /// A kinematics by id.
+    ///
+    /// # Panics
+    /// For an id resolved in another store (ids of this store and its clones are always valid).
     pub fn kinematics(&self, id: KinematicsId) -> &Kinematics {
         &self.kinematics[id.0]
     }
@@ -126,6 +163,9 @@ impl State {
     }
 
     /// A joint state by id.
+    ///
+    /// # Panics
+    /// For an id resolved in another store (ids of this store and its clones are always valid).
     pub fn joint_state(&self, id: JointStateId) -> &JointState {
         &self.joint_states[id.0]
     }
@@ -142,6 +182,9 @@ impl State {
     }
 
     /// A sensor by id.
+    ///
+    /// # Panics
+    /// For an id resolved in another store (ids of this store and its clones are always valid).
     pub fn sensor(&self, id: SensorId) -> &SensorValue {
         &self.sensors[id.0]
     }
@@ -149,6 +192,31 @@ impl State {
     /// A sensor by id, to update in place.
     pub fn sensor_mut(&mut self, id: SensorId) -> &mut SensorValue {
         &mut self.sensors[id.0]
+    }
+
+    /// A kinematics by id, or `None` for an id of another store.
+    pub fn get_kinematics(&self, id: KinematicsId) -> Option<&Kinematics> {
+        self.kinematics.get(id.0)
+    }
+
+    /// A joint state by id, or `None` for an id of another store.
+    pub fn get_joint_state(&self, id: JointStateId) -> Option<&JointState> {
+        self.joint_states.get(id.0)
+    }
+
+    /// A sensor by id, or `None` for an id of another store.
+    pub fn get_sensor(&self, id: SensorId) -> Option<&SensorValue> {
+        self.sensors.get(id.0)
+    }
+
+    /// All joint states, in insertion order.
+    pub fn all_joint_states(&self) -> &[JointState] {
+        &self.joint_states
+    }
+
+    /// All sensors, in insertion order.
+    pub fn all_sensors(&self) -> &[SensorValue] {
+        &self.sensors
     }
 
     /// All kinematics, in insertion order.

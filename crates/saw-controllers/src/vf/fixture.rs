@@ -3,7 +3,7 @@
 
 use nmr_control_optimizer::{Block, BlockSize};
 
-use crate::{Error, State};
+use crate::{Error, JointStateId, KinematicsId, SensorId, State};
 
 /// What x means: the units of the command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -52,4 +52,52 @@ pub trait Fixture: Send {
 
     /// Fills the fixture's block (every entry is zero on entry). Upstream's UpdateData / FillInTableauRefs.
     fn update_data(&mut self, ctx: &Context<'_>, block: &mut Block<'_>) -> Result<(), Error>;
+
+    /// The state objects the fixture reads (resolved by [`initialize`](Self::initialize)). The controller
+    /// checks them for NaN and infinities before the fixture fills its block, and fails the cycle naming the
+    /// fixture if one holds a non-finite value. The default declares nothing; the rows the fixture writes are
+    /// checked in any case.
+    fn reads(&self) -> Reads<'_> {
+        Reads::NOTHING
+    }
+}
+
+/// The state objects a fixture reads, as ids into the [`State`] (see [`Fixture::reads`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Reads<'a> {
+    /// Kinematics read (their frame, twist and Jacobian are checked, and the joint state their Jacobian's
+    /// columns belong to).
+    pub kinematics: &'a [KinematicsId],
+    /// Joint states read directly.
+    pub joint_states: &'a [JointStateId],
+    /// Sensors read.
+    pub sensors: &'a [SensorId],
+}
+
+impl Reads<'_> {
+    /// Reads nothing.
+    pub const NOTHING: Reads<'static> = Reads {
+        kinematics: &[],
+        joint_states: &[],
+        sensors: &[],
+    };
+}
+
+/// A boxed fixture is a fixture (so fixtures built at run time, e.g. from a scenario file, can be added).
+impl<F: Fixture + ?Sized> Fixture for Box<F> {
+    fn initialize(&mut self, state: &State) -> Result<(), Error> {
+        (**self).initialize(state)
+    }
+
+    fn size(&self, state: &State) -> BlockSize {
+        (**self).size(state)
+    }
+
+    fn update_data(&mut self, ctx: &Context<'_>, block: &mut Block<'_>) -> Result<(), Error> {
+        (**self).update_data(ctx, block)
+    }
+
+    fn reads(&self) -> Reads<'_> {
+        (**self).reads()
+    }
 }

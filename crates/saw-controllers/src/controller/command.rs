@@ -1,0 +1,179 @@
+//! [`Command`]: what one cycle of the [`Controller`](super::Controller) produced, and its [`CycleStatus`].
+
+use std::sync::Arc;
+
+use nmr_control_optimizer::Status;
+
+use super::Report;
+use crate::{Error, Mode};
+
+/// How a cycle ended. Anything but [`CycleStatus::Ok`] comes with the safe command (no motion: x = 0).
+#[derive(Debug)]
+pub enum CycleStatus {
+    /// The problem was solved to optimality; x is the command.
+    Ok,
+    /// No cycle has run yet.
+    NotStepped,
+    /// The solver ended without an optimum: contradictory constraints (the [`Report`] names the fixtures
+    /// whose rows conflict) or the iteration limit.
+    SolverFailed(Status),
+    /// A fixture could not fill its rows: its state holds a NaN or an infinity, a name it reads no longer
+    /// resolves, its rows are not finite, or its `update_data` returned an error.
+    FixtureFailed {
+        /// The fixture's name.
+        fixture: Arc<str>,
+        /// What went wrong.
+        error: Error,
+    },
+    /// The optimizer rejected the tableau (a protocol or shape error, a backend failure): a bug or misuse,
+    /// never a mathematical outcome.
+    OptimizerMisuse(nmr_control_optimizer::Error),
+    /// `step` was called with a period that is not finite and positive.
+    InvalidPeriod,
+    /// The solver returned a non-finite x (never expected; guarded all the same).
+    NonFiniteSolution,
+}
+
+impl CycleStatus {
+    /// True only for [`CycleStatus::Ok`].
+    pub fn is_ok(&self) -> bool {
+        matches!(self, CycleStatus::Ok)
+    }
+
+    /// The failing fixture's name, for [`CycleStatus::FixtureFailed`].
+    pub fn failed_fixture(&self) -> Option<&str> {
+        match self {
+            CycleStatus::FixtureFailed { fixture, .. } => Some(fixture),
+            _ => None,
+        }
+    }
+}
+
+impl std::fmt::Display for CycleStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CycleStatus::Ok => f.write_str("ok"),
+            CycleStatus::NotStepped => f.write_str("no cycle run yet"),
+            CycleStatus::SolverFailed(s) => write!(f, "solver failed: {s}"),
+            CycleStatus::FixtureFailed { fixture, error } => {
+                write!(f, "fixture {fixture:?} failed: {error}")
+            }
+            CycleStatus::OptimizerMisuse(e) => write!(f, "optimizer misuse: {e}"),
+            CycleStatus::InvalidPeriod => f.write_str("invalid period (dt must be finite and > 0)"),
+            CycleStatus::NonFiniteSolution => f.write_str("non-finite solution"),
+        }
+    }
+}
+
+/// The outcome of one cycle: the motion command, in the controller's [`Mode`], and why it is what it is.
+///
+/// x has one entry per motion variable and is always finite. Its units are the mode's:
+/// in [`Mode::JointIncrement`] x is this cycle's joint increment dq (rad or m), in [`Mode::JointVelocity`]
+/// it is the joint velocity q' (rad/s or m/s) to hold for dt. When the cycle fails
+/// ([`is_safe_stop`](Self::is_safe_stop)), x = 0: no motion in either mode.
+#[derive(Debug)]
+pub struct Command {
+    pub(super) x: Vec<f64>,
+    pub(super) slacks: Vec<f64>,
+    pub(super) mode: Mode,
+    pub(super) dt: f64,
+    pub(super) outcome: CycleStatus,
+    pub(super) report: Report,
+    pub(super) objective: f64,
+    pub(super) iterations: usize,
+}
+
+impl Command {
+    pub(super) fn new(num_vars: usize, mode: Mode) -> Self {
+        Command {
+            x: vec![0.0; num_vars],
+            slacks: Vec::new(),
+            mode,
+            dt: 0.0,
+            outcome: CycleStatus::NotStepped,
+            report: Report::default(),
+            objective: 0.0,
+            iterations: 0,
+        }
+    }
+
+    /// Sets the safe command (x = 0, no slacks used) with the given outcome. The report is kept.
+    pub(super) fn stop(&mut self, outcome: CycleStatus) {
+        self.x.fill(0.0);
+        self.slacks.fill(0.0);
+        self.outcome = outcome;
+    }
+
+    /// The motion variables x, in the units of [`mode`](Self::mode). Zero on a safe stop.
+    pub fn x(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// The slacks of the cycle's fixtures, in their slack ranges' order (zero on a safe stop).
+    pub fn slacks(&self) -> &[f64] {
+        &self.slacks
+    }
+
+    /// What x means.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The cycle's period in seconds.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// How the cycle ended.
+    pub fn outcome(&self) -> &CycleStatus {
+        &self.outcome
+    }
+
+    /// The solver's status, when the cycle got as far as a solve.
+    pub fn status(&self) -> Option<Status> {
+        match self.outcome {
+            CycleStatus::Ok | CycleStatus::NonFiniteSolution => Some(Status::Optimal),
+            CycleStatus::SolverFailed(s) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// The fixtures whose rows conflict, on a contradiction (empty otherwise).
+    pub fn report(&self) -> &Report {
+        &self.report
+    }
+
+    /// True when the cycle failed and x is the safe command (no motion).
+    pub fn is_safe_stop(&self) -> bool {
+        !self.outcome.is_ok()
+    }
+
+    /// ||C z - d||^2 + slack costs at the solution (0 on a safe stop).
+    pub fn objective(&self) -> f64 {
+        self.objective
+    }
+
+    /// The solver's active-set changes in this cycle.
+    pub fn iterations(&self) -> usize {
+        self.iterations
+    }
+
+    /// This cycle's joint increments dq = x (increment mode) or dt x (velocity mode).
+    pub fn joint_increments(&self) -> impl ExactSizeIterator<Item = f64> + '_ {
+        let s = match self.mode {
+            Mode::JointIncrement => 1.0,
+            Mode::JointVelocity => self.dt,
+        };
+        self.x.iter().map(move |v| s * v)
+    }
+
+    /// The joint velocities q' = x / dt (increment mode) or x (velocity mode). Zero on a safe stop.
+    pub fn joint_velocities(&self) -> impl ExactSizeIterator<Item = f64> + '_ {
+        let s = match self.mode {
+            Mode::JointIncrement if self.dt > 0.0 => 1.0 / self.dt,
+            Mode::JointIncrement => 0.0,
+            Mode::JointVelocity => 1.0,
+        };
+        self.x.iter().map(move |v| s * v)
+    }
+}
