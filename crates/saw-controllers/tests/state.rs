@@ -113,7 +113,11 @@ fn offsets_of_offsets_chain() {
         .unwrap();
     let q = [0.2, 0.1, -0.2, -1.8, 0.3, 1.4, 0.2];
     arm.set_q(&q);
-    let point = |q: &[f64]| (arm_kinematics(q).0 * tool_offset() * tip_offset).translation.vector;
+    let point = |q: &[f64]| {
+        (arm_kinematics(q).0 * tool_offset() * tip_offset)
+            .translation
+            .vector
+    };
     let k = arm.state.kinematics(tip);
     assert!((k.position() - point(&q)).norm() < 1e-12);
     for axis in 0..3 {
@@ -148,7 +152,10 @@ fn ids_resolve_names_and_errors_name_what_is_missing() {
     ));
     assert!(matches!(
         s.add_kinematics(Kinematics::new("ee", "arm", 2)),
-        Err(Error::DuplicateName { kind: "kinematics", .. })
+        Err(Error::DuplicateName {
+            kind: "kinematics",
+            ..
+        })
     ));
     assert!(matches!(
         s.add_sensor(SensorValue::new("force", 3)),

@@ -202,7 +202,7 @@ fn fill(fixture: &mut dyn Fixture, n: usize, mode: Mode, dt: f64) -> ControlOpti
     opt.reserve_space(fixture.size(&state));
     opt.allocate();
     opt.reset_indices();
-    drop(opt.block(before).unwrap());
+    opt.block(before).unwrap();
     let ctx = Context {
         state: &state,
         mode,
@@ -232,7 +232,10 @@ fn constant_fixture_copies_pieces_into_its_block() {
         .with_slacks(&[4.0, 5.0], &[0.1, f64::INFINITY])
         .unwrap();
     let mut f = ConstantFixture::new(data);
-    assert_eq!(f.size(&State::new()), BlockSize::new(1, 3, 1).with_slacks(2));
+    assert_eq!(
+        f.size(&State::new()),
+        BlockSize::new(1, 3, 1).with_slacks(2)
+    );
     let opt = fill(&mut f, 3, Mode::JointVelocity, 0.01);
     let (c, d) = (opt.objective_matrix(), opt.objective_vector());
     let (a, b) = (opt.inequality_matrix(), opt.inequality_vector());

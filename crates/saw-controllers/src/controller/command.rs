@@ -59,7 +59,9 @@ impl std::fmt::Display for CycleStatus {
                 write!(f, "fixture {fixture:?} failed: {error}")
             }
             CycleStatus::OptimizerMisuse(e) => write!(f, "optimizer misuse: {e}"),
-            CycleStatus::InvalidPeriod => f.write_str("invalid period (dt must be finite and > 0)"),
+            CycleStatus::InvalidPeriod => {
+                f.write_str("invalid period (dt must be finite, positive, with a finite inverse)")
+            }
             CycleStatus::NonFiniteSolution => f.write_str("non-finite solution"),
         }
     }
@@ -158,11 +160,16 @@ impl Command {
         self.iterations
     }
 
+    fn valid_dt(&self) -> bool {
+        valid_period(self.dt)
+    }
+
     /// This cycle's joint increments dq = x (increment mode) or dt x (velocity mode).
     pub fn joint_increments(&self) -> impl ExactSizeIterator<Item = f64> + '_ {
         let s = match self.mode {
             Mode::JointIncrement => 1.0,
-            Mode::JointVelocity => self.dt,
+            Mode::JointVelocity if self.valid_dt() => self.dt,
+            Mode::JointVelocity => 0.0,
         };
         self.x.iter().map(move |v| s * v)
     }
@@ -170,10 +177,15 @@ impl Command {
     /// The joint velocities q' = x / dt (increment mode) or x (velocity mode). Zero on a safe stop.
     pub fn joint_velocities(&self) -> impl ExactSizeIterator<Item = f64> + '_ {
         let s = match self.mode {
-            Mode::JointIncrement if self.dt > 0.0 => 1.0 / self.dt,
+            Mode::JointIncrement if self.valid_dt() => 1.0 / self.dt,
             Mode::JointIncrement => 0.0,
             Mode::JointVelocity => 1.0,
         };
         self.x.iter().map(move |v| s * v)
     }
+}
+
+/// A period the controller accepts: finite, positive, with a finite inverse.
+pub(super) fn valid_period(dt: f64) -> bool {
+    dt.is_finite() && dt > 0.0 && (1.0 / dt).is_finite()
 }

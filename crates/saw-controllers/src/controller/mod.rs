@@ -317,13 +317,13 @@ impl Controller {
     /// The fixture named `name`, if it is a `T`.
     pub fn get<T: Fixture + 'static>(&self, name: &str) -> Option<&T> {
         let i = self.find(name)?;
-        self.fixtures[i].fixture.as_any().downcast_ref()
+        (*self.fixtures[i].fixture).as_any().downcast_ref()
     }
 
     /// The fixture named `name`, if it is a `T`, to change its parameters between cycles.
     pub fn get_mut<T: Fixture + 'static>(&mut self, name: &str) -> Option<&mut T> {
         let i = self.find(name)?;
-        self.fixtures[i].fixture.as_any_mut().downcast_mut()
+        (*self.fixtures[i].fixture).as_any_mut().downcast_mut()
     }
 
     /// Where the fixture's rows and slacks sat in the last cycle, or `None` if it did not take part.
@@ -351,7 +351,7 @@ impl Controller {
         for e in fixtures.iter_mut() {
             e.slot.in_cycle = false;
         }
-        if !(dt.is_finite() && dt > 0.0) {
+        if !command::valid_period(dt) {
             command.stop(CycleStatus::InvalidPeriod);
             return command;
         }

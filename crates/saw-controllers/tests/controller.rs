@@ -1,0 +1,555 @@
+//! The fail-safe controller: names, activation timing, slack ranges, non-finite state and rows, conflict
+//! reports, modes.
+
+mod common;
+
+use common::{ArmState, Q_HOME};
+use nalgebra::{DMatrix, DVector};
+use nmr_control_optimizer::{Block, BlockSize, ControlOptimizer, Status};
+use saw_controllers::{
+    ConstantFixture, Context, Controller, CycleStatus, Error, Fixture, KinematicsId,
+    LocalConstraint, Mode, Reads, State, VfData, VfDataPiece,
+};
+
+/// Whether a solver backend is built in (the optimizer's backends are written on other branches). The
+/// tests that need a solve run their assertions only then.
+fn solver_ready() -> bool {
+    let mut o = ControlOptimizer::new(1);
+    o.reset_indices();
+    o.reserve_space(BlockSize::objective(1));
+    o.allocate();
+    o.reset_indices();
+    let mut b = o.block(BlockSize::objective(1)).unwrap();
+    b.objective.x[(0, 0)] = 1.0;
+    b.objective.rhs[0] = 1.0;
+    o.solve().is_ok()
+}
+
+fn row(c: &[f64]) -> DMatrix<f64> {
+    DMatrix::from_row_slice(1, c.len(), c)
+}
+
+fn v1(x: f64) -> DVector<f64> {
+    DVector::from_element(1, x)
+}
+
+/// a . x >= b as a constant fixture.
+fn at_least(name: &str, a: &[f64], b: f64) -> ConstantFixture {
+    let p = VfDataPiece::new().with_inequality(row(a), v1(b)).unwrap();
+    ConstantFixture::new(VfData::new(name).with_piece(p))
+}
+
+/// Track x ~ target.
+fn track(name: &str, target: &[f64]) -> ConstantFixture {
+    let n = target.len();
+    let p = VfDataPiece::new()
+        .with_objective(DMatrix::identity(n, n), DVector::from_column_slice(target))
+        .unwrap();
+    ConstantFixture::new(VfData::new(name).with_piece(p))
+}
+
+/// One softened inequality a . x + s >= b with 0 <= s <= limit, cost `cost`.
+fn soft_at_least(name: &str, a: &[f64], b: f64, cost: f64, limit: f64) -> ConstantFixture {
+    let p = VfDataPiece::new()
+        .with_inequality(row(a), v1(b))
+        .unwrap()
+        .with_slack_index(0);
+    ConstantFixture::new(
+        VfData::new(name)
+            .with_piece(p)
+            .with_slacks(&[cost], &[limit])
+            .unwrap(),
+    )
+}
+
+/// A fixture reading the flange kinematics: keeps the flange's z from dropping below `floor`
+/// (geometry on dq, scaled by increment_scale).
+struct Floor {
+    floor: f64,
+    kin: Option<KinematicsId>,
+}
+
+impl Floor {
+    fn new(floor: f64) -> Self {
+        Floor { floor, kin: None }
+    }
+}
+
+impl Fixture for Floor {
+    fn initialize(&mut self, state: &State) -> Result<(), Error> {
+        self.kin = Some(state.kinematics_id("flange")?);
+        Ok(())
+    }
+    fn size(&self, _state: &State) -> BlockSize {
+        BlockSize::inequality(1)
+    }
+    fn update_data(&mut self, ctx: &Context<'_>, block: &mut Block<'_>) -> Result<(), Error> {
+        let k = ctx.state.kinematics(self.kin.ok_or(Error::NotInitialized)?);
+        // z + J_z dq >= floor, dq = sigma x.
+        let s = ctx.increment_scale();
+        for j in 0..k.num_joints() {
+            block.inequality.x[(0, j)] = s * k.jacobian[(2, j)];
+        }
+        block.inequality.rhs[0] = self.floor - k.position().z;
+        Ok(())
+    }
+    fn reads(&self) -> Reads<'_> {
+        Reads {
+            kinematics: self.kin.as_slice(),
+            ..Reads::NOTHING
+        }
+    }
+}
+
+/// A fixture writing a NaN into its objective rhs.
+struct Broken;
+impl Fixture for Broken {
+    fn initialize(&mut self, _state: &State) -> Result<(), Error> {
+        Ok(())
+    }
+    fn size(&self, _state: &State) -> BlockSize {
+        BlockSize::objective(1)
+    }
+    fn update_data(&mut self, _ctx: &Context<'_>, block: &mut Block<'_>) -> Result<(), Error> {
+        block.objective.x[(0, 0)] = 1.0;
+        block.objective.rhs[0] = f64::NAN;
+        Ok(())
+    }
+}
+
+/// A fixture whose update fails.
+struct Failing;
+impl Fixture for Failing {
+    fn initialize(&mut self, _state: &State) -> Result<(), Error> {
+        Ok(())
+    }
+    fn size(&self, _state: &State) -> BlockSize {
+        BlockSize::objective(1)
+    }
+    fn update_data(&mut self, _ctx: &Context<'_>, _block: &mut Block<'_>) -> Result<(), Error> {
+        Err(Error::InvalidParameter {
+            fixture: "Failing",
+            parameter: "always",
+            why: "fails on purpose",
+        })
+    }
+}
+
+fn assert_no_motion(c: &saw_controllers::Command) {
+    assert!(c.is_safe_stop());
+    assert!(c.x().iter().all(|&v| v == 0.0), "{:?}", c.x());
+    assert!(c.joint_velocities().all(|v| v == 0.0));
+    assert!(c.joint_increments().all(|v| v == 0.0));
+}
+
+#[test]
+fn adding_with_a_missing_kinematics_names_it() {
+    let arm = ArmState::new(&Q_HOME);
+    let mut c = Controller::new(7, Mode::JointIncrement, arm.state);
+    let f = ConstantFixture::new(VfData::new("x").with_kinematics_names(["flange", "camera"]));
+    match c.add("needs camera", f) {
+        Err(Error::UnknownKinematics(n)) => assert_eq!(n, "camera"),
+        other => panic!("expected UnknownKinematics(camera), got {other:?}"),
+    }
+    assert!(!c.contains("needs camera"));
+    let f = ConstantFixture::new(VfData::new("x").with_sensor_names(["force"]));
+    assert!(matches!(c.add("needs force", f), Err(Error::UnknownSensor(n)) if n == "force"));
+    c.add("floor", Floor::new(0.0)).unwrap();
+    assert!(c.contains("floor") && c.is_active("floor"));
+}
+
+#[test]
+fn names_are_unique_and_unknown_names_are_errors() {
+    let mut c = Controller::new(2, Mode::JointIncrement, State::new());
+    c.add("a", track("a", &[1.0, 0.0])).unwrap();
+    assert!(matches!(
+        c.add("a", track("a", &[0.0, 0.0])),
+        Err(Error::DuplicateName {
+            kind: "fixture",
+            ..
+        })
+    ));
+    for r in [
+        c.activate("b"),
+        c.deactivate("b"),
+        c.remove("b"),
+        c.replace("b", track("b", &[0.0, 0.0])),
+    ] {
+        assert!(matches!(r, Err(Error::UnknownFixture(n)) if n == "b"));
+    }
+    assert!(!c.is_active("b"));
+    c.insert("b", track("b", &[0.0, 0.0])).unwrap();
+    c.insert("a", track("a", &[2.0, 0.0])).unwrap();
+    assert_eq!(c.names().collect::<Vec<_>>(), ["a", "b"]);
+    assert_eq!(
+        c.get::<ConstantFixture>("a").unwrap().data().pieces()[0].objective_vector()[0],
+        2.0
+    );
+    assert!(c.get::<Floor>("a").is_none());
+    c.remove("a").unwrap();
+    assert_eq!(c.names().collect::<Vec<_>>(), ["b"]);
+}
+
+#[test]
+fn slack_ranges_follow_insertion_order_among_active_fixtures() {
+    let mut c = Controller::new(2, Mode::JointIncrement, State::new());
+    c.add("first", soft_at_least("first", &[1.0, 0.0], 0.0, 1.0, 1.0))
+        .unwrap();
+    c.add(
+        "second",
+        soft_at_least("second", &[0.0, 1.0], 0.0, 1.0, 1.0),
+    )
+    .unwrap();
+    c.add("third", soft_at_least("third", &[1.0, 1.0], 0.0, 1.0, 1.0))
+        .unwrap();
+    c.step(0.01);
+    let p = |c: &Controller, n| c.placement(n).map(|p| (p.inequality, p.slacks));
+    assert_eq!(p(&c, "first"), Some((0..1, 0..1)));
+    assert_eq!(p(&c, "second"), Some((1..2, 1..2)));
+    assert_eq!(p(&c, "third"), Some((2..3, 2..3)));
+    // The tableau's slack columns follow: fixture "third" softens row 2 with column n + 2.
+    assert_eq!(c.optimizer().inequality_matrix()[(2, 4)], 1.0);
+    c.deactivate("second").unwrap();
+    c.step(0.01);
+    assert_eq!(p(&c, "first"), Some((0..1, 0..1)));
+    assert_eq!(p(&c, "second"), None);
+    assert_eq!(p(&c, "third"), Some((1..2, 1..2)));
+    assert_eq!(c.optimizer().num_slacks(), 2);
+}
+
+#[test]
+fn changes_take_effect_on_the_next_cycle_not_the_current() {
+    let ready = solver_ready();
+    let mut c = Controller::new(1, Mode::JointIncrement, State::new());
+    c.add("go", track("go", &[1.0])).unwrap();
+    c.add("stop", at_least("stop", &[-1.0], -0.25)).unwrap(); // x <= 0.25
+    c.step(0.01);
+    assert_eq!(c.optimizer().inequality_rows(), 1);
+    if ready {
+        assert!(c.command().outcome().is_ok());
+        assert!((c.command().x()[0] - 0.25).abs() < 1e-9);
+    }
+    // Deactivating changes nothing in the last cycle's command or tableau...
+    c.deactivate("stop").unwrap();
+    assert!(!c.is_active("stop"));
+    assert_eq!(c.optimizer().inequality_rows(), 1);
+    if ready {
+        assert!((c.command().x()[0] - 0.25).abs() < 1e-9);
+    }
+    // ... until the next step.
+    c.step(0.01);
+    assert_eq!(c.optimizer().inequality_rows(), 0);
+    assert!(c.placement("stop").is_none());
+    if ready {
+        assert!((c.command().x()[0] - 1.0).abs() < 1e-9);
+    }
+    c.activate("stop").unwrap();
+    c.replace("go", track("go", &[-1.0])).unwrap();
+    if ready {
+        assert!((c.command().x()[0] - 1.0).abs() < 1e-9);
+    }
+    c.step(0.01);
+    assert_eq!(c.optimizer().inequality_rows(), 1);
+    if ready {
+        assert!((c.command().x()[0] + 1.0).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn conflicting_fixtures_are_named_and_the_command_is_no_motion() {
+    let mut c = Controller::new(2, Mode::JointIncrement, State::new());
+    c.add("track", track("track", &[0.3, 0.4])).unwrap();
+    c.add("at least one", at_least("at least one", &[1.0, 0.0], 1.0))
+        .unwrap(); // x0 >= 1
+    c.add("free", at_least("free", &[0.0, 1.0], -5.0)).unwrap(); // x1 >= -5, not involved
+    c.add("at most zero", at_least("at most zero", &[-1.0, 0.0], 0.0))
+        .unwrap(); // -x0 >= 0
+    let cmd = c.step(0.01);
+    assert_no_motion(cmd);
+    if !solver_ready() {
+        assert!(matches!(cmd.outcome(), CycleStatus::OptimizerMisuse(_)));
+        return;
+    }
+    assert!(matches!(
+        cmd.outcome(),
+        CycleStatus::SolverFailed(Status::ContradictoryInequalities)
+    ));
+    let names: Vec<&str> = cmd.report().fixtures().collect();
+    assert!(names.contains(&"at least one"), "{names:?}");
+    assert!(names.contains(&"at most zero"), "{names:?}");
+    assert!(
+        !names.contains(&"free") && !names.contains(&"track"),
+        "{names:?}"
+    );
+    assert!(
+        cmd.report()
+            .conflicts()
+            .iter()
+            .all(|k| k.constraint == LocalConstraint::Inequality(0))
+    );
+    let text = cmd.report().to_string();
+    assert!(
+        text.contains("at least one") && text.contains("at most zero"),
+        "{text}"
+    );
+    // The bad cycle's tableau can be dumped.
+    let p = c.to_problem().unwrap();
+    assert_eq!(p.a.nrows(), 3);
+    // Removing one of the two makes the next cycle feasible again.
+    c.deactivate("at most zero").unwrap();
+    let cmd = c.step(0.01);
+    assert!(cmd.outcome().is_ok(), "{}", cmd.outcome());
+    assert!(cmd.report().is_empty());
+    assert!((cmd.x()[0] - 1.0).abs() < 1e-9 && (cmd.x()[1] - 0.4).abs() < 1e-9);
+}
+
+#[test]
+fn a_slack_limit_in_a_conflict_is_mapped_to_its_fixture() {
+    if !solver_ready() {
+        return;
+    }
+    let mut c = Controller::new(1, Mode::JointIncrement, State::new());
+    // x + s >= 1 with s <= 0.5, and x <= 0: contradictory (the slack cannot cover the gap of 1).
+    c.add("soft", soft_at_least("soft", &[1.0], 1.0, 1.0, 0.5))
+        .unwrap();
+    c.add("hard", at_least("hard", &[-1.0], 0.0)).unwrap();
+    let cmd = c.step(0.01);
+    assert_no_motion(cmd);
+    assert!(cmd.status().is_some_and(|s| s.is_infeasible()));
+    let names: Vec<&str> = cmd.report().fixtures().collect();
+    assert!(
+        names.contains(&"soft") && names.contains(&"hard"),
+        "{names:?}"
+    );
+    assert!(
+        cmd.report()
+            .conflicts()
+            .iter()
+            .any(|k| &*k.fixture == "soft" && k.constraint == LocalConstraint::SlackUpper(0)),
+        "{:?}",
+        cmd.report().conflicts()
+    );
+    // With a wide enough limit the slack absorbs the conflict: x = 0, s = 1.
+    c.replace("soft", soft_at_least("soft", &[1.0], 1.0, 1.0, 2.0))
+        .unwrap();
+    let cmd = c.step(0.01);
+    assert!(cmd.outcome().is_ok(), "{}", cmd.outcome());
+    assert!(cmd.x()[0].abs() < 1e-9 && (cmd.slacks()[0] - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn nan_in_a_kinematics_fails_the_cycle_naming_the_fixture() {
+    let mut arm = ArmState::new(&Q_HOME);
+    let flange = arm.flange;
+    arm.state.kinematics_mut(flange).jacobian[(1, 3)] = f64::NAN;
+    let mut c = Controller::new(7, Mode::JointIncrement, arm.state);
+    c.add("track", track("track", &[0.0; 7])).unwrap();
+    c.add("floor", Floor::new(0.1)).unwrap();
+    let cmd = c.step(0.01);
+    assert_no_motion(cmd);
+    match cmd.outcome() {
+        CycleStatus::FixtureFailed { fixture, error } => {
+            assert_eq!(&**fixture, "floor");
+            assert!(matches!(error, Error::NonFiniteKinematics(k) if *k == flange));
+        }
+        other => panic!("expected FixtureFailed, got {other}"),
+    }
+    assert_eq!(cmd.outcome().failed_fixture(), Some("floor"));
+    // A NaN in the joint state the Jacobian belongs to is caught too.
+    let js = c.state().joint_state_id("arm").unwrap();
+    c.state_mut().kinematics_mut(flange).jacobian[(1, 3)] = 0.5;
+    c.state_mut().joint_state_mut(js).positions[2] = f64::INFINITY;
+    assert_eq!(c.step(0.01).outcome().failed_fixture(), Some("floor"));
+    // Fixed state: the cycle goes on (to the solve).
+    c.state_mut().joint_state_mut(js).positions[2] = 0.0;
+    let cmd = c.step(0.01);
+    assert!(!matches!(cmd.outcome(), CycleStatus::FixtureFailed { .. }));
+}
+
+#[test]
+fn nan_rows_and_failing_updates_are_named() {
+    let mut c = Controller::new(2, Mode::JointIncrement, State::new());
+    c.add("track", track("track", &[0.0, 0.0])).unwrap();
+    c.add("broken", Broken).unwrap();
+    let cmd = c.step(0.01);
+    assert_no_motion(cmd);
+    match cmd.outcome() {
+        CycleStatus::FixtureFailed { fixture, error } => {
+            assert_eq!(&**fixture, "broken");
+            assert!(matches!(
+                error,
+                Error::NonFiniteRow {
+                    part: "objective",
+                    row: 0,
+                    col: 2
+                }
+            ));
+        }
+        other => panic!("expected FixtureFailed, got {other}"),
+    }
+    c.remove("broken").unwrap();
+    c.add("failing", Failing).unwrap();
+    assert_eq!(c.step(0.01).outcome().failed_fixture(), Some("failing"));
+    c.deactivate("failing").unwrap();
+    assert!(c.step(0.01).outcome().failed_fixture().is_none());
+}
+
+#[test]
+fn nan_slack_limit_from_a_fixture_is_named() {
+    struct BadSlack;
+    impl Fixture for BadSlack {
+        fn initialize(&mut self, _state: &State) -> Result<(), Error> {
+            Ok(())
+        }
+        fn size(&self, _state: &State) -> BlockSize {
+            BlockSize::inequality(1).with_slacks(1)
+        }
+        fn update_data(&mut self, _c: &Context<'_>, b: &mut Block<'_>) -> Result<(), Error> {
+            b.inequality.x[(0, 0)] = 1.0;
+            b.inequality.soften(0, 0);
+            b.set_slack(0, 1.0, -1.0);
+            Ok(())
+        }
+    }
+    let mut c = Controller::new(1, Mode::JointIncrement, State::new());
+    c.add("bad slack", BadSlack).unwrap();
+    let cmd = c.step(0.01);
+    assert_no_motion(cmd);
+    match cmd.outcome() {
+        CycleStatus::FixtureFailed { fixture, error } => {
+            assert_eq!(&**fixture, "bad slack");
+            assert!(matches!(
+                error,
+                Error::NonFiniteRow {
+                    part: "slack limits",
+                    ..
+                }
+            ));
+        }
+        other => panic!("expected FixtureFailed, got {other}"),
+    }
+}
+
+#[test]
+fn a_replaced_state_without_the_kinematics_fails_naming_the_fixture_without_panicking() {
+    let arm = ArmState::new(&Q_HOME);
+    let mut c = Controller::new(7, Mode::JointIncrement, arm.state);
+    c.add("floor", Floor::new(0.0)).unwrap();
+    c.step(0.01);
+    // A new store, built differently: the old ids mean nothing in it.
+    let mut s = State::new();
+    s.add_joint_state(saw_controllers::JointState::new("arm", 7))
+        .unwrap();
+    *c.state_mut() = s;
+    let cmd = c.step(0.01);
+    assert_no_motion(cmd);
+    match cmd.outcome() {
+        CycleStatus::FixtureFailed { fixture, error } => {
+            assert_eq!(&**fixture, "floor");
+            assert!(matches!(error, Error::UnknownKinematics(n) if n == "flange"));
+        }
+        other => panic!("expected FixtureFailed, got {other}"),
+    }
+    // Once the kinematics is back, the fixture resolves again.
+    c.state_mut()
+        .add_kinematics(saw_controllers::Kinematics::new("flange", "arm", 7))
+        .unwrap();
+    assert!(c.step(0.01).outcome().failed_fixture().is_none());
+}
+
+#[test]
+fn an_invalid_period_is_a_safe_stop() {
+    let mut c = Controller::new(1, Mode::JointVelocity, State::new());
+    c.add("go", track("go", &[1.0])).unwrap();
+    assert!(matches!(c.command().outcome(), CycleStatus::NotStepped));
+    assert!(c.command().is_safe_stop());
+    for dt in [0.0, -0.01, f64::NAN, f64::INFINITY] {
+        let cmd = c.step(dt);
+        assert_no_motion(cmd);
+        assert!(matches!(cmd.outcome(), CycleStatus::InvalidPeriod));
+    }
+}
+
+#[test]
+fn without_a_solver_the_command_is_a_safe_stop_saying_misuse() {
+    if solver_ready() {
+        return;
+    }
+    let mut c = Controller::new(1, Mode::JointVelocity, State::new());
+    c.add("go", track("go", &[1.0])).unwrap();
+    let cmd = c.step(0.01);
+    assert_no_motion(cmd);
+    assert!(matches!(cmd.outcome(), CycleStatus::OptimizerMisuse(_)));
+    assert!(cmd.status().is_none());
+}
+
+/// Same geometry in both modes: the velocity is the increment over dt.
+#[test]
+fn joint_velocity_mode_gives_the_increment_over_dt() {
+    if !solver_ready() {
+        return;
+    }
+    let dt = 0.004;
+    let run = |mode: Mode| {
+        let arm = ArmState::new(&Q_HOME);
+        let mut c = Controller::new(7, mode, arm.state);
+        // Track a joint increment (stated on dq = sigma x), and keep the flange above a floor 1 mm under it.
+        let target = [0.01, -0.02, 0.005, 0.03, -0.01, 0.02, 0.015];
+        c.add("track", track("track", &target).stated_in_increments())
+            .unwrap();
+        let z = c
+            .state()
+            .kinematics(c.state().kinematics_id("flange").unwrap())
+            .position()
+            .z;
+        c.add("floor", Floor::new(z - 0.001)).unwrap();
+        let cmd = c.step(dt);
+        assert!(cmd.outcome().is_ok(), "{}", cmd.outcome());
+        (
+            cmd.x().to_vec(),
+            cmd.joint_increments().collect::<Vec<_>>(),
+            cmd.joint_velocities().collect::<Vec<_>>(),
+        )
+    };
+    let (x_inc, dq_inc, v_inc) = run(Mode::JointIncrement);
+    let (x_vel, dq_vel, v_vel) = run(Mode::JointVelocity);
+    for j in 0..7 {
+        assert!((x_vel[j] - x_inc[j] / dt).abs() < 1e-6 * (1.0 + x_vel[j].abs()));
+        assert!((dq_vel[j] - dq_inc[j]).abs() < 1e-9);
+        assert!((v_vel[j] - v_inc[j]).abs() < 1e-6 * (1.0 + v_vel[j].abs()));
+        assert_eq!(dq_inc[j], x_inc[j]);
+    }
+    // The floor is active (the target would lower the flange by more than 1 mm), so the answer is not
+    // just the target.
+    let arm = ArmState::new(&Q_HOME);
+    let k = arm.state.kinematics(arm.flange);
+    let dz: f64 = (0..7).map(|j| k.jacobian[(2, j)] * dq_inc[j]).sum();
+    assert!(dz >= -0.001 - 1e-9, "dz = {dz}");
+}
+
+#[test]
+fn get_mut_changes_a_fixture_between_cycles() {
+    let mut c = Controller::new(1, Mode::JointIncrement, State::new());
+    c.add("go", track("go", &[1.0])).unwrap();
+    c.step(0.01);
+    assert_eq!(c.optimizer().objective_vector()[0], 1.0);
+    let f = c.get_mut::<ConstantFixture>("go").unwrap();
+    f.data_mut().pieces_mut()[0]
+        .set_objective(DMatrix::identity(1, 1), v1(-2.0))
+        .unwrap();
+    c.step(0.01);
+    assert_eq!(c.optimizer().objective_vector()[0], -2.0);
+    if solver_ready() {
+        assert!((c.command().x()[0] + 2.0).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn boxed_fixtures_can_be_added() {
+    let mut c = Controller::new(1, Mode::JointIncrement, State::new());
+    let boxed: Box<dyn Fixture> = Box::new(track("go", &[1.0]));
+    c.add("go", boxed).unwrap();
+    c.step(0.01);
+    assert_eq!(c.placement("go").unwrap().objective, 0..1);
+    assert!(c.get::<Box<dyn Fixture>>("go").is_some());
+}
