@@ -186,7 +186,7 @@ fn a_steady_cycle_with_six_fixtures_allocates_nothing_even_when_toggling() {
         .collect();
     let poses: Vec<_> = qs.iter().map(|q| arm_kinematics(q)).collect();
     let toggled = ["soft", "box", "plane"];
-    let mut cycle = |c: &mut Controller, i: usize| {
+    let cycle = |c: &mut Controller, i: usize| {
         let k = i % poses.len();
         c.state_mut().joint_state_mut(joints).set_positions(&qs[k]);
         let kin = c.state_mut().kinematics_mut(flange);
