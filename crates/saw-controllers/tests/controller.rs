@@ -5,24 +5,45 @@ mod common;
 
 use common::{ArmState, Q_HOME};
 use nalgebra::{DMatrix, DVector};
-use nmr_control_optimizer::{Block, BlockSize, ControlOptimizer, Status};
+use nmr_control_optimizer::{BackendKind, Block, BlockSize, ControlOptimizer, Settings, Status};
 use saw_controllers::{
     ConstantFixture, Context, Controller, CycleStatus, Error, Fixture, KinematicsId,
     LocalConstraint, Mode, Reads, State, VfData, VfDataPiece,
 };
 
-/// Whether a solver backend is built in (the optimizer's backends are written on other branches). The
-/// tests that need a solve run their assertions only then.
+/// The settings of a backend that solves: the default (native active-set) one if it is built in, else
+/// Clarabel. `None` when neither is (the backends are written on other branches): the tests that need a
+/// solve then check only the safe stop.
+fn solving_settings() -> Option<Settings> {
+    [BackendKind::ActiveSet, BackendKind::Clarabel]
+        .into_iter()
+        .map(|backend| Settings {
+            backend,
+            ..Settings::default()
+        })
+        .find(|settings| {
+            let mut o = ControlOptimizer::with_settings(1, settings.clone()).unwrap();
+            o.reset_indices();
+            o.reserve_space(BlockSize::objective(1));
+            o.allocate();
+            o.reset_indices();
+            let mut b = o.block(BlockSize::objective(1)).unwrap();
+            b.objective.x[(0, 0)] = 1.0;
+            b.objective.rhs[0] = 1.0;
+            o.solve().is_ok()
+        })
+}
+
 fn solver_ready() -> bool {
-    let mut o = ControlOptimizer::new(1);
-    o.reset_indices();
-    o.reserve_space(BlockSize::objective(1));
-    o.allocate();
-    o.reset_indices();
-    let mut b = o.block(BlockSize::objective(1)).unwrap();
-    b.objective.x[(0, 0)] = 1.0;
-    b.objective.rhs[0] = 1.0;
-    o.solve().is_ok()
+    solving_settings().is_some()
+}
+
+/// A controller with a solving backend when there is one.
+fn make(n: usize, mode: Mode, state: State) -> Controller {
+    match solving_settings() {
+        Some(s) => Controller::with_settings(n, mode, state, s).unwrap(),
+        None => Controller::new(n, mode, state),
+    }
 }
 
 fn row(c: &[f64]) -> DMatrix<f64> {
@@ -145,7 +166,7 @@ fn assert_no_motion(c: &saw_controllers::Command) {
 #[test]
 fn adding_with_a_missing_kinematics_names_it() {
     let arm = ArmState::new(&Q_HOME);
-    let mut c = Controller::new(7, Mode::JointIncrement, arm.state);
+    let mut c = make(7, Mode::JointIncrement, arm.state);
     let f = ConstantFixture::new(VfData::new("x").with_kinematics_names(["flange", "camera"]));
     match c.add("needs camera", f) {
         Err(Error::UnknownKinematics(n)) => assert_eq!(n, "camera"),
@@ -160,7 +181,7 @@ fn adding_with_a_missing_kinematics_names_it() {
 
 #[test]
 fn names_are_unique_and_unknown_names_are_errors() {
-    let mut c = Controller::new(2, Mode::JointIncrement, State::new());
+    let mut c = make(2, Mode::JointIncrement, State::new());
     c.add("a", track("a", &[1.0, 0.0])).unwrap();
     assert!(matches!(
         c.add("a", track("a", &[0.0, 0.0])),
@@ -192,7 +213,7 @@ fn names_are_unique_and_unknown_names_are_errors() {
 
 #[test]
 fn slack_ranges_follow_insertion_order_among_active_fixtures() {
-    let mut c = Controller::new(2, Mode::JointIncrement, State::new());
+    let mut c = make(2, Mode::JointIncrement, State::new());
     c.add("first", soft_at_least("first", &[1.0, 0.0], 0.0, 1.0, 1.0))
         .unwrap();
     c.add(
@@ -220,7 +241,7 @@ fn slack_ranges_follow_insertion_order_among_active_fixtures() {
 #[test]
 fn changes_take_effect_on_the_next_cycle_not_the_current() {
     let ready = solver_ready();
-    let mut c = Controller::new(1, Mode::JointIncrement, State::new());
+    let mut c = make(1, Mode::JointIncrement, State::new());
     c.add("go", track("go", &[1.0])).unwrap();
     c.add("stop", at_least("stop", &[-1.0], -0.25)).unwrap(); // x <= 0.25
     c.step(0.01);
@@ -257,7 +278,7 @@ fn changes_take_effect_on_the_next_cycle_not_the_current() {
 
 #[test]
 fn conflicting_fixtures_are_named_and_the_command_is_no_motion() {
-    let mut c = Controller::new(2, Mode::JointIncrement, State::new());
+    let mut c = make(2, Mode::JointIncrement, State::new());
     c.add("track", track("track", &[0.3, 0.4])).unwrap();
     c.add("at least one", at_least("at least one", &[1.0, 0.0], 1.0))
         .unwrap(); // x0 >= 1
@@ -308,7 +329,7 @@ fn a_slack_limit_in_a_conflict_is_mapped_to_its_fixture() {
     if !solver_ready() {
         return;
     }
-    let mut c = Controller::new(1, Mode::JointIncrement, State::new());
+    let mut c = make(1, Mode::JointIncrement, State::new());
     // x + s >= 1 with s <= 0.5, and x <= 0: contradictory (the slack cannot cover the gap of 1).
     c.add("soft", soft_at_least("soft", &[1.0], 1.0, 1.0, 0.5))
         .unwrap();
@@ -342,7 +363,7 @@ fn nan_in_a_kinematics_fails_the_cycle_naming_the_fixture() {
     let mut arm = ArmState::new(&Q_HOME);
     let flange = arm.flange;
     arm.state.kinematics_mut(flange).jacobian[(1, 3)] = f64::NAN;
-    let mut c = Controller::new(7, Mode::JointIncrement, arm.state);
+    let mut c = make(7, Mode::JointIncrement, arm.state);
     c.add("track", track("track", &[0.0; 7])).unwrap();
     c.add("floor", Floor::new(0.1)).unwrap();
     let cmd = c.step(0.01);
@@ -368,7 +389,7 @@ fn nan_in_a_kinematics_fails_the_cycle_naming_the_fixture() {
 
 #[test]
 fn nan_rows_and_failing_updates_are_named() {
-    let mut c = Controller::new(2, Mode::JointIncrement, State::new());
+    let mut c = make(2, Mode::JointIncrement, State::new());
     c.add("track", track("track", &[0.0, 0.0])).unwrap();
     c.add("broken", Broken).unwrap();
     let cmd = c.step(0.01);
@@ -411,7 +432,7 @@ fn nan_slack_limit_from_a_fixture_is_named() {
             Ok(())
         }
     }
-    let mut c = Controller::new(1, Mode::JointIncrement, State::new());
+    let mut c = make(1, Mode::JointIncrement, State::new());
     c.add("bad slack", BadSlack).unwrap();
     let cmd = c.step(0.01);
     assert_no_motion(cmd);
@@ -433,7 +454,7 @@ fn nan_slack_limit_from_a_fixture_is_named() {
 #[test]
 fn a_replaced_state_without_the_kinematics_fails_naming_the_fixture_without_panicking() {
     let arm = ArmState::new(&Q_HOME);
-    let mut c = Controller::new(7, Mode::JointIncrement, arm.state);
+    let mut c = make(7, Mode::JointIncrement, arm.state);
     c.add("floor", Floor::new(0.0)).unwrap();
     c.step(0.01);
     // A new store, built differently: the old ids mean nothing in it.
@@ -459,7 +480,7 @@ fn a_replaced_state_without_the_kinematics_fails_naming_the_fixture_without_pani
 
 #[test]
 fn an_invalid_period_is_a_safe_stop() {
-    let mut c = Controller::new(1, Mode::JointVelocity, State::new());
+    let mut c = make(1, Mode::JointVelocity, State::new());
     c.add("go", track("go", &[1.0])).unwrap();
     assert!(matches!(c.command().outcome(), CycleStatus::NotStepped));
     assert!(c.command().is_safe_stop());
@@ -475,7 +496,7 @@ fn without_a_solver_the_command_is_a_safe_stop_saying_misuse() {
     if solver_ready() {
         return;
     }
-    let mut c = Controller::new(1, Mode::JointVelocity, State::new());
+    let mut c = make(1, Mode::JointVelocity, State::new());
     c.add("go", track("go", &[1.0])).unwrap();
     let cmd = c.step(0.01);
     assert_no_motion(cmd);
@@ -492,7 +513,7 @@ fn joint_velocity_mode_gives_the_increment_over_dt() {
     let dt = 0.004;
     let run = |mode: Mode| {
         let arm = ArmState::new(&Q_HOME);
-        let mut c = Controller::new(7, mode, arm.state);
+        let mut c = make(7, mode, arm.state);
         // Track a joint increment (stated on dq = sigma x), and keep the flange above a floor 1 mm under it.
         let target = [0.01, -0.02, 0.005, 0.03, -0.01, 0.02, 0.015];
         c.add("track", track("track", &target).stated_in_increments())
@@ -529,7 +550,7 @@ fn joint_velocity_mode_gives_the_increment_over_dt() {
 
 #[test]
 fn get_mut_changes_a_fixture_between_cycles() {
-    let mut c = Controller::new(1, Mode::JointIncrement, State::new());
+    let mut c = make(1, Mode::JointIncrement, State::new());
     c.add("go", track("go", &[1.0])).unwrap();
     c.step(0.01);
     assert_eq!(c.optimizer().objective_vector()[0], 1.0);
@@ -546,7 +567,7 @@ fn get_mut_changes_a_fixture_between_cycles() {
 
 #[test]
 fn boxed_fixtures_can_be_added() {
-    let mut c = Controller::new(1, Mode::JointIncrement, State::new());
+    let mut c = make(1, Mode::JointIncrement, State::new());
     let boxed: Box<dyn Fixture> = Box::new(track("go", &[1.0]));
     c.add("go", boxed).unwrap();
     c.step(0.01);
