@@ -11,6 +11,12 @@ pub mod geometry;
 pub mod state;
 pub mod vf;
 
+/// Guides: the documents of `docs/`, compiled with the crate so their examples are tested.
+pub mod guide {
+    #[doc = include_str!("../../../docs/writing-a-fixture.md")]
+    pub mod writing_a_fixture {}
+}
+
 mod error;
 
 pub use controller::{
