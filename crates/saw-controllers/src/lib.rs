@@ -15,6 +15,10 @@ pub mod vf;
 pub mod guide {
     #[doc = include_str!("../../../docs/writing-a-fixture.md")]
     pub mod writing_a_fixture {}
+    #[doc = include_str!("../../../docs/tableau.md")]
+    pub mod tableau {}
+    #[doc = include_str!("../../../docs/cisst-names.md")]
+    pub mod cisst_names {}
 }
 
 mod error;

@@ -76,7 +76,7 @@ impl Kinematics {
     }
 
     /// Makes `self` the offset of `base`: frame = base.frame * offset, twist and Jacobian shifted to the new
-    /// origin (v_p = v + w x r, J_lin' = J_lin - [r]x J_ang with r = R_base * offset.translation). In place.
+    /// origin (v_p = v + w x r, `J_lin' = J_lin - [r]x J_ang` with r = R_base * offset.translation). In place.
     pub fn set_from_base(&mut self, base: &Kinematics, offset: &Isometry3<f64>) {
         self.frame = base.frame * offset;
         let r = base.frame.rotation * offset.translation.vector;
