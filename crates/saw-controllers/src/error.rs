@@ -59,6 +59,10 @@ pub enum Error {
         /// num_vars + slacks).
         col: usize,
     },
+    /// A fixture panicked while sizing or filling its block (a bug in the fixture, e.g. an index beyond its
+    /// block). The controller caught it and stopped the cycle safely.
+    #[error("the fixture panicked in {0}")]
+    FixturePanicked(&'static str),
     /// A fixture was used before `initialize` resolved its names.
     #[error("fixture not initialised: call initialize first")]
     NotInitialized,

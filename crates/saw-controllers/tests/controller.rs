@@ -574,3 +574,114 @@ fn boxed_fixtures_can_be_added() {
     assert_eq!(c.placement("go").unwrap().objective, 0..1);
     assert!(c.get::<Box<dyn Fixture>>("go").is_some());
 }
+
+#[test]
+fn a_panicking_fixture_is_caught_and_named() {
+    struct OutOfBlock;
+    impl Fixture for OutOfBlock {
+        fn initialize(&mut self, _state: &State) -> Result<(), Error> {
+            Ok(())
+        }
+        fn size(&self, _state: &State) -> BlockSize {
+            BlockSize::objective(1)
+        }
+        fn update_data(&mut self, _c: &Context<'_>, b: &mut Block<'_>) -> Result<(), Error> {
+            // Row 3 of a one-row block: faer panics on the out-of-bounds index.
+            b.objective.x[(3, 0)] = 1.0;
+            Ok(())
+        }
+    }
+    let mut c = make(1, Mode::JointIncrement, State::new());
+    c.add("go", track("go", &[1.0])).unwrap();
+    c.add("out of block", OutOfBlock).unwrap();
+    let cmd = c.step(0.01);
+    assert_no_motion(cmd);
+    match cmd.outcome() {
+        CycleStatus::FixtureFailed { fixture, error } => {
+            assert_eq!(&**fixture, "out of block");
+            assert!(matches!(error, Error::FixturePanicked("update_data")));
+        }
+        other => panic!("expected FixtureFailed, got {other}"),
+    }
+    c.remove("out of block").unwrap();
+    assert!(c.step(0.01).outcome().failed_fixture().is_none());
+}
+
+#[test]
+fn offsets_are_recomputed_by_the_step() {
+    let mut arm = ArmState::new(&Q_HOME);
+    arm.state
+        .add_offset_kinematics(
+            "tool",
+            "flange",
+            nalgebra::Isometry3::translation(0.0, 0.0, 0.2),
+        )
+        .unwrap();
+    struct ToolHeight(Option<KinematicsId>);
+    impl Fixture for ToolHeight {
+        fn initialize(&mut self, state: &State) -> Result<(), Error> {
+            self.0 = Some(state.kinematics_id("tool")?);
+            Ok(())
+        }
+        fn size(&self, _state: &State) -> BlockSize {
+            BlockSize::objective(1)
+        }
+        fn update_data(&mut self, ctx: &Context<'_>, b: &mut Block<'_>) -> Result<(), Error> {
+            let k = ctx.state.kinematics(self.0.ok_or(Error::NotInitialized)?);
+            b.objective.x[(0, 0)] = 1.0;
+            b.objective.rhs[0] = k.position().z;
+            Ok(())
+        }
+    }
+    let flange = arm.flange;
+    let mut c = make(7, Mode::JointIncrement, arm.state);
+    c.add("height", ToolHeight(None)).unwrap();
+    // Move the flange by hand, without update_offsets: the step must see the moved tool.
+    let q = [0.3, -0.1, 0.2, -1.7, 0.0, 1.9, 0.4];
+    let (frame, jac) = common::arm_kinematics(&q);
+    let k = c.state_mut().kinematics_mut(flange);
+    k.frame = frame;
+    k.jacobian.copy_from(&jac);
+    c.step(0.01);
+    let expected = (frame * nalgebra::Isometry3::translation(0.0, 0.0, 0.2))
+        .translation
+        .vector
+        .z;
+    assert!((c.optimizer().objective_vector()[0] - expected).abs() < 1e-12);
+}
+
+#[test]
+fn contradictory_equalities_name_both_fixtures() {
+    if !solver_ready() {
+        return;
+    }
+    let eq = |name: &str, v: f64| {
+        ConstantFixture::new(
+            VfData::new(name).with_piece(
+                VfDataPiece::new()
+                    .with_equality(row(&[1.0, 0.0]), v1(v))
+                    .unwrap(),
+            ),
+        )
+    };
+    let mut c = make(2, Mode::JointIncrement, State::new());
+    c.add("track", track("track", &[0.5, 0.5])).unwrap();
+    c.add("one", eq("one", 1.0)).unwrap();
+    c.add("zero", eq("zero", 0.0)).unwrap();
+    let cmd = c.step(0.01);
+    assert_no_motion(cmd);
+    assert!(
+        matches!(
+            cmd.outcome(),
+            CycleStatus::SolverFailed(Status::ContradictoryEqualities | Status::ContradictoryBoth)
+        ),
+        "{}",
+        cmd.outcome()
+    );
+    let names: Vec<&str> = cmd.report().fixtures().collect();
+    assert!(
+        names.contains(&"one") && names.contains(&"zero"),
+        "{names:?}"
+    );
+    assert!(!names.contains(&"track"));
+}

@@ -4,6 +4,7 @@ mod command;
 mod report;
 
 use std::any::Any;
+use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
 
 use nmr_control_optimizer::{Block, BlockSize, Constraint, ControlOptimizer, Problem, Settings};
@@ -71,8 +72,9 @@ struct Entry {
 /// wrote, then solve. z = [x; s]: the x columns are the motion variables in the units of the controller's
 /// [`Mode`]; the slack columns follow, each active fixture owning a contiguous range in insertion order.
 ///
-/// Fail-safe: when anything goes wrong (a fixture's state or rows hold NaN, the solver finds a
-/// contradiction, the optimizer rejects the tableau), the command is x = 0 (no motion), its
+/// Fail-safe: when anything goes wrong (a fixture's state or rows hold NaN, a fixture returns an error or
+/// panics in `size` or `update_data`, the solver finds a contradiction, the optimizer rejects the tableau),
+/// the command is x = 0 (no motion), its
 /// [`CycleStatus`] says why, and on a contradiction its [`Report`] names the fixtures whose rows conflict
 /// (mapped back from the solver's certificate). The command is never NaN.
 ///
@@ -195,8 +197,9 @@ impl Controller {
     }
 
     /// The last cycle's tableau as a [`Problem`], to dump a bad cycle
-    /// ([`Problem::to_json_file`]) and study it offline. On a fixture failure the tableau holds the rows
-    /// written up to the failure.
+    /// ([`Problem::to_json_file`]) and study it offline. When a fixture fails while filling, the tableau
+    /// holds the rows written up to the failure; when a cycle stops before the filling pass (non-finite
+    /// state, invalid period), it is the previous cycle's.
     pub fn to_problem(&mut self) -> Result<Problem, Error> {
         Ok(self.optimizer.to_problem()?)
     }
@@ -500,7 +503,18 @@ fn run_cycle(
     let mut changed = std::mem::take(dirty);
     optimizer.reset_indices();
     for e in fixtures.iter_mut() {
-        let now = e.active.then(|| e.fixture.size(state));
+        let now = if e.active {
+            let fixture = &e.fixture;
+            match catch_unwind(AssertUnwindSafe(|| fixture.size(state))) {
+                Ok(size) => Some(size),
+                Err(_) => {
+                    e.last_size = None;
+                    return Err(fixture_failed(e, Error::FixturePanicked("size")));
+                }
+            }
+        } else {
+            None
+        };
         changed |= now != e.last_size;
         e.last_size = now;
         e.slot.in_cycle = e.active;
@@ -529,8 +543,11 @@ fn run_cycle(
             Ok(b) => b,
             Err(err) => return Err(CycleStatus::OptimizerMisuse(err)),
         };
-        if let Err(err) = e.fixture.update_data(&ctx, &mut block) {
-            return Err(fixture_failed(e, err));
+        let fixture = &mut e.fixture;
+        match catch_unwind(AssertUnwindSafe(|| fixture.update_data(&ctx, &mut block))) {
+            Ok(Ok(())) => {}
+            Ok(Err(err)) => return Err(fixture_failed(e, err)),
+            Err(_) => return Err(fixture_failed(e, Error::FixturePanicked("update_data"))),
         }
         if let Err(err) = check_block(&block) {
             return Err(fixture_failed(e, err));
