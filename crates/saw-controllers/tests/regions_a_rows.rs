@@ -790,3 +790,48 @@ fn unknown_names_and_bad_state_are_errors() {
         Err(Error::SizeMismatch { .. })
     ));
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+
+    /// From any viable state (the joint can stop within its limits), every velocity the acceleration-limit
+    /// rows allow keeps the state viable and respects the acceleration limit.
+    #[test]
+    fn acceleration_rows_keep_viable_states_viable(
+        q in -1.0..1.0f64,
+        frac in 0.0..1.0f64,
+        up in proptest::bool::ANY,
+        a in 0.5..20.0f64,
+        dt in 0.001..0.05f64,
+        t in 0.0..=1.0f64,
+    ) {
+        let lim = JointAccelerationLimits::new("arm", &[a], &[-1.0], &[1.0]).unwrap();
+        let v = if up { frac * (2.0 * a * (1.0 - q)).sqrt() } else { -frac * (2.0 * a * (q + 1.0)).sqrt() };
+        let (lo, hi) = lim.velocity_bounds(0, q, v, dt);
+        proptest::prop_assert!(lo <= hi);
+        let v1 = lo + t * (hi - lo);
+        proptest::prop_assert!((v1 - v).abs() <= a * dt * (1.0 + 1e-12) + 1e-15);
+        let q1 = q + v1 * dt;
+        let tol = 1e-12;
+        proptest::prop_assert!((-1.0 - tol..=1.0 + tol).contains(&q1), "q1 {}", q1);
+        if v1 >= 0.0 {
+            proptest::prop_assert!(v1 * v1 / (2.0 * a) <= 1.0 - q1 + tol);
+        } else {
+            proptest::prop_assert!(v1 * v1 / (2.0 * a) <= q1 + 1.0 + tol);
+        }
+    }
+
+    /// The rows are never contradictory, from any state (also too fast or outside the limits).
+    #[test]
+    fn acceleration_rows_are_never_contradictory(
+        q in -3.0..3.0f64,
+        v in -20.0..20.0f64,
+        a in 0.5..20.0f64,
+        dt in 0.001..0.05f64,
+    ) {
+        let lim = JointAccelerationLimits::new("arm", &[a], &[-1.0], &[1.0]).unwrap();
+        let (lo, hi) = lim.velocity_bounds(0, q, v, dt);
+        proptest::prop_assert!(lo <= hi, "[{}, {}]", lo, hi);
+        proptest::prop_assert!(lo >= v - a * dt - 1e-12 && hi <= v + a * dt + 1e-12);
+    }
+}
