@@ -135,7 +135,7 @@ impl Robot {
                 }
             };
             let a = Vector3::from(j.axis.xyz.0);
-            if !(a.norm() > 1e-12) || !a.iter().all(|v| v.is_finite()) {
+            if !a.iter().all(|v| v.is_finite()) || a.norm() <= 1e-12 {
                 return Err(Error::Robot(format!("joint {:?} has a zero axis", j.name)));
             }
             let (lower, upper) = if j.joint_type == urdf_rs::JointType::Continuous {
