@@ -5,6 +5,7 @@
 //! progress line, the table, the CSV log and the SVG plots.
 
 pub mod robot;
+pub mod scenario;
 
 mod error;
 
