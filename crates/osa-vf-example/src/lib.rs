@@ -3,11 +3,24 @@
 //! A simulated 7-joint arm (the Franka Panda, from its URDF) under virtual fixtures: the place to start.
 //! The library part runs a scenario headless ([`run_scenario`]); the binary adds the CLI, the live
 //! progress line, the table, the CSV log and the SVG plots.
+//!
+//! - [`robot`]: URDF -> forward kinematics and the geometric Jacobian, into caller storage.
+//! - [`scenario`]: the JSON scenario files (`examples/scenarios/*.json`).
+//! - [`build`]: scenario constraints -> the fixture library's fixtures, added to a controller.
+//! - [`sim`]: the loop; [`boundary`]: the boundaries measured independently of the fixtures' rows.
+//! - [`report`]: the table, the CSV log, the SVG plots, the JSON summary.
 
+pub mod boundary;
+pub mod build;
+pub mod report;
 pub mod robot;
 pub mod scenario;
+pub mod sim;
 
 mod error;
 
 pub use error::Error;
+pub use report::Summary;
 pub use robot::Robot;
+pub use scenario::Scenario;
+pub use sim::{RunOptions, RunResult, run_scenario};

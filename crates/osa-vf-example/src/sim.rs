@@ -1,0 +1,340 @@
+//! The simulation loop: a kinematic Panda (q += dq every cycle) under a [`Controller`] built from a
+//! [`Scenario`], with the operator's target and hand driven along their paths.
+//!
+//! One cycle at time t = k dt:
+//! 1. the target kinematics is set to the target path at t, the force sensor to the hand spring's force;
+//! 2. the boundary distances and the tracking error are measured on the current state;
+//! 3. `controller.step(dt)` fills and solves the tableau (the only part that is timed);
+//! 4. the command is applied: dq = x (increment mode) or x dt (velocity mode), q += dq, q' = dq / dt; a
+//!    failed cycle's command is x = 0, so the arm holds still;
+//! 5. forward kinematics and the Jacobian of the flange are recomputed in place, then the offsets (the tool).
+
+use std::time::Instant;
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use saw_controllers::{
+    Controller, CycleStatus, JointState, JointStateId, Kinematics, KinematicsId, Mode, SensorId,
+    SensorValue, State,
+};
+
+use crate::Error;
+use crate::boundary::Boundary;
+use crate::robot::Robot;
+use crate::scenario::{ModeSpec, Scenario};
+
+/// What to run.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Cycles to run (default: the scenario's).
+    pub cycles: Option<usize>,
+}
+
+/// One cycle's record (the CSV log's row).
+#[derive(Debug, Clone, Copy)]
+pub struct CycleRecord {
+    /// Time (s) at the start of the cycle.
+    pub t: f64,
+    /// The tool point.
+    pub tool: [f64; 3],
+    /// The target (or hand) point, if the scenario has one.
+    pub target: Option<[f64; 3]>,
+    /// |tool - target|.
+    pub tracking_error: f64,
+    /// Tracking is judged this cycle (the target has been admissible for the settle time).
+    pub judged: bool,
+    /// The force sensor's (fx, fy, fz).
+    pub force: [f64; 3],
+    /// How the cycle ended (a label: "OK", "INEQ_CONTRADICTION", "FIXTURE_FAILED", ...).
+    pub status: &'static str,
+    /// Solver iterations.
+    pub iterations: usize,
+    /// Time spent in `Controller::step` (fill + solve), in microseconds.
+    pub step_us: f64,
+}
+
+/// A failed cycle, for the failure report.
+#[derive(Debug, Clone)]
+pub struct Failure {
+    /// The cycle.
+    pub cycle: usize,
+    /// Why (the controller's outcome).
+    pub why: String,
+    /// The fixtures named by the report (conflicting rows) or the failing fixture.
+    pub fixtures: Vec<String>,
+    /// The command of that cycle (x = 0 on a safe stop).
+    pub command: Vec<f64>,
+}
+
+/// The result of a run: every cycle's record, the boundary distances, and the failures seen.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// The scenario's name.
+    pub name: String,
+    /// Its description.
+    pub description: String,
+    /// Period (s).
+    pub dt: f64,
+    /// Which plane the path plot shows.
+    pub plot_plane: String,
+    /// The boundaries' names, in column order of [`distances`](Self::distances).
+    pub boundaries: Vec<String>,
+    /// Per cycle, per boundary: the signed distance (positive: allowed), row-major (cycles x boundaries).
+    pub distances: Vec<f64>,
+    /// Per cycle.
+    pub records: Vec<CycleRecord>,
+    /// The first failed cycles (at most 5 kept) and the number of failed cycles.
+    pub failures: Vec<Failure>,
+    /// Number of cycles that failed safe.
+    pub failed_cycles: usize,
+    /// Every fixture a failure report named, each once.
+    pub named_fixtures: Vec<String>,
+    /// The final joint positions.
+    pub final_q: Vec<f64>,
+}
+
+impl RunResult {
+    /// The distance of boundary `b` at cycle `k`.
+    pub fn distance(&self, k: usize, b: usize) -> f64 {
+        self.distances[k * self.boundaries.len() + b]
+    }
+
+    /// The worst violation (the most negative distance, as a positive number; 0 if never crossed) and the
+    /// boundary's name.
+    pub fn worst_violation(&self) -> (f64, Option<&str>) {
+        let nb = self.boundaries.len();
+        let mut worst = (0.0, None);
+        for (i, d) in self.distances.iter().enumerate() {
+            if -d > worst.0 {
+                worst = (-d, Some(self.boundaries[i % nb].as_str()));
+            }
+        }
+        worst
+    }
+
+    /// The smallest distance to boundary `b` over the run.
+    pub fn min_distance(&self, b: usize) -> f64 {
+        (0..self.records.len())
+            .map(|k| self.distance(k, b))
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// The status label of a cycle.
+pub fn status_label(outcome: &CycleStatus) -> &'static str {
+    match outcome {
+        CycleStatus::Ok => "OK",
+        CycleStatus::SolverFailed(s) => s.cisst_name(),
+        CycleStatus::FixtureFailed { .. } => "FIXTURE_FAILED",
+        CycleStatus::OptimizerMisuse(_) => "OPTIMIZER_MISUSE",
+        CycleStatus::InvalidPeriod => "INVALID_PERIOD",
+        CycleStatus::NonFiniteSolution => "NON_FINITE",
+        _ => "OTHER",
+    }
+}
+
+/// The ids of the state objects the simulation updates.
+struct Ids {
+    joints: JointStateId,
+    flange: KinematicsId,
+    tool: KinematicsId,
+    target: KinematicsId,
+    force: SensorId,
+}
+
+fn build_state(scenario: &Scenario, robot: &Robot) -> Result<(State, Ids), Error> {
+    let n = robot.dof();
+    let mut state = State::new();
+    let joints = state.add_joint_state(JointState::new("arm", n))?;
+    let flange = state.add_kinematics(Kinematics::new("flange", "arm", n))?;
+    let [x, y, z] = scenario.tool.offset;
+    let [r, p, w] = scenario.tool.rpy;
+    let offset = Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_euler_angles(r, p, w),
+    );
+    let tool = state.add_offset_kinematics("tool", "flange", offset)?;
+    let target = state.add_kinematics(Kinematics::new("target", "arm", n))?;
+    let force = state.add_sensor(SensorValue::new("force", 6))?;
+    Ok((
+        state,
+        Ids {
+            joints,
+            flange,
+            tool,
+            target,
+            force,
+        },
+    ))
+}
+
+fn set_q(
+    state: &mut State,
+    ids: &Ids,
+    robot: &Robot,
+    q: &[f64],
+    qdot: &[f64],
+) -> Result<(), Error> {
+    let js = state.joint_state_mut(ids.joints);
+    js.set_positions(q);
+    js.set_velocities(qdot);
+    let k = state.kinematics_mut(ids.flange);
+    robot.forward_kinematics(q, &mut k.frame, &mut k.jacobian)?;
+    state.update_offsets();
+    Ok(())
+}
+
+/// Runs a scenario headless and returns every cycle's record. Set-up errors (a fixture the library
+/// rejects, a name that does not resolve) are `Err`; a cycle that fails is recorded, not an error.
+pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<RunResult, Error> {
+    run_scenario_with_progress(scenario, options, |_, _| {})
+}
+
+/// [`run_scenario`], calling `progress(cycle, cycles)` every 100 cycles.
+pub fn run_scenario_with_progress(
+    scenario: &Scenario,
+    options: &RunOptions,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<RunResult, Error> {
+    let robot = Robot::panda();
+    let n = robot.dof();
+    if scenario.initial_q.len() != n {
+        return Err(Error::Scenario {
+            scenario: scenario.name.clone(),
+            fixture: None,
+            field: Some("initial_q".into()),
+            message: format!(
+                "expected {n} joint positions, found {}",
+                scenario.initial_q.len()
+            ),
+        });
+    }
+    let cycles = options.cycles.unwrap_or(scenario.cycles);
+    let dt = scenario.dt;
+    let mode = match scenario.mode {
+        ModeSpec::Increment => Mode::JointIncrement,
+        ModeSpec::Velocity => Mode::JointVelocity,
+    };
+    let (mut state, ids) = build_state(scenario, &robot)?;
+    let mut q = scenario.initial_q.clone();
+    let mut qdot = vec![0.0; n];
+    set_q(&mut state, &ids, &robot, &q, &qdot)?;
+    let tool_rotation = state.kinematics(ids.tool).frame.rotation;
+    let mut controller = Controller::new(n, mode, state);
+    crate::build::add_fixtures(&mut controller, scenario, &robot)?;
+
+    let boundaries = Boundary::of(scenario, &robot);
+    let nb = boundaries.len();
+    let settle_cycles = (scenario.expect.settle / dt).round() as usize;
+    let mut admissible_for = 0usize;
+    let mut result = RunResult {
+        name: scenario.name.clone(),
+        description: scenario.description.clone(),
+        dt,
+        plot_plane: scenario.plot_plane.clone(),
+        boundaries: boundaries.iter().map(|b| b.name.clone()).collect(),
+        distances: Vec::with_capacity(cycles * nb),
+        records: Vec::with_capacity(cycles),
+        failures: Vec::new(),
+        failed_cycles: 0,
+        named_fixtures: Vec::new(),
+        final_q: Vec::new(),
+    };
+    let mut dq = vec![0.0; n];
+    for k in 0..cycles {
+        let t = k as f64 * dt;
+        let state = controller.state_mut();
+        let tool = state.kinematics(ids.tool).frame;
+        let p = tool.translation.vector;
+        // The operator: target and hand.
+        let target = scenario.target.as_ref().map(|path| path.at(t));
+        if let Some(pt) = target {
+            let tk = state.kinematics_mut(ids.target);
+            tk.frame = Isometry3::from_parts(Translation3::new(pt[0], pt[1], pt[2]), tool_rotation);
+        }
+        let mut force = [0.0; 3];
+        let hand = scenario.hand.as_ref().map(|h| {
+            let hp = h.path.at(t);
+            let mut f = (Vector3::new(hp[0], hp[1], hp[2]) - p) * h.stiffness;
+            if f.norm() > h.max_force {
+                f *= h.max_force / f.norm();
+            }
+            force = [f.x, f.y, f.z];
+            hp
+        });
+        state
+            .sensor_mut(ids.force)
+            .set_values(&[force[0], force[1], force[2], 0.0, 0.0, 0.0]);
+        // Measure.
+        for b in &boundaries {
+            result.distances.push(b.distance(&tool, &q, &qdot));
+        }
+        let goal = target.or(hand);
+        let (tracking_error, judged) = match goal {
+            Some(g) => {
+                let g = Vector3::new(g[0], g[1], g[2]);
+                let ok = boundaries
+                    .iter()
+                    .filter(|b| b.cartesian)
+                    .all(|b| b.point_distance(&g).is_none_or(|d| d >= 0.0));
+                admissible_for = if ok { admissible_for + 1 } else { 0 };
+                ((p - g).norm(), ok && admissible_for > settle_cycles)
+            }
+            None => (0.0, false),
+        };
+        // Fill and solve.
+        let start = Instant::now();
+        let command = controller.step(dt);
+        let step_us = start.elapsed().as_secs_f64() * 1e6;
+        let status = status_label(command.outcome());
+        let scale = match mode {
+            Mode::JointIncrement => 1.0,
+            Mode::JointVelocity => dt,
+        };
+        for (d, x) in dq.iter_mut().zip(command.x()) {
+            *d = x * scale;
+        }
+        if !command.outcome().is_ok() {
+            result.failed_cycles += 1;
+            let mut names: Vec<String> = command.report().fixtures().map(str::to_string).collect();
+            if let Some(f) = command.outcome().failed_fixture() {
+                names.push(f.to_string());
+            }
+            for name in &names {
+                if !result.named_fixtures.contains(name) {
+                    result.named_fixtures.push(name.clone());
+                }
+            }
+            if result.failures.len() < 5 {
+                result.failures.push(Failure {
+                    cycle: k,
+                    why: command.outcome().to_string(),
+                    fixtures: names,
+                    command: command.x().to_vec(),
+                });
+            }
+        }
+        result.records.push(CycleRecord {
+            t,
+            tool: [p.x, p.y, p.z],
+            target: goal,
+            tracking_error,
+            judged,
+            force,
+            status,
+            iterations: command.iterations(),
+            step_us,
+        });
+        // Apply.
+        for j in 0..n {
+            q[j] += dq[j];
+            qdot[j] = dq[j] / dt;
+        }
+        set_q(controller.state_mut(), &ids, &robot, &q, &qdot)?;
+        if k % 100 == 0 {
+            progress(k, cycles);
+        }
+    }
+    progress(cycles, cycles);
+    result.final_q = q;
+    Ok(result)
+}
