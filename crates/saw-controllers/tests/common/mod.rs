@@ -32,11 +32,11 @@ pub fn arm_kinematics(q: &[f64]) -> (Isometry3<f64>, Matrix6xX<f64>) {
             * Isometry3::from_parts(Translation3::identity(), rx)
             * Isometry3::translation(a, 0.0, 0.0);
         let rz = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), q[i]);
-        t = t * Isometry3::from_parts(Translation3::new(0.0, 0.0, d), rz);
+        t *= Isometry3::from_parts(Translation3::new(0.0, 0.0, d), rz);
         axes[i] = t.rotation * Vector3::z();
         origins[i] = t.translation.vector;
     }
-    t = t * Isometry3::translation(0.0, 0.0, FLANGE);
+    t *= Isometry3::translation(0.0, 0.0, FLANGE);
     let p = t.translation.vector;
     let mut jac = Matrix6xX::zeros(7);
     for i in 0..7 {
