@@ -98,6 +98,9 @@ pub struct Track {
     pub step: f64,
     pub damping: f64,
     pub hold: f64,
+    /// Optional: rotate the tool axis `.0` (tool frame) towards the base direction `.1` by at most `.2`
+    /// radians per cycle (replaces the orientation hold).
+    pub tilt: Option<(Vector3<f64>, Vector3<f64>, f64)>,
 }
 
 impl Track {
@@ -109,6 +112,7 @@ impl Track {
             step,
             damping: 1e-3,
             hold: 0.0,
+            tilt: None,
         }
     }
 }
@@ -130,13 +134,28 @@ impl Fixture for Track {
         if err.norm() > self.step {
             err *= self.step / err.norm();
         }
+        let (wa, rot) = match self.tilt {
+            Some((t, g, step)) => {
+                let z = kin.frame.rotation * t;
+                let c = z.cross(&g);
+                let angle = c.norm().atan2(z.dot(&g));
+                let r = if c.norm() > 1e-12 {
+                    c / c.norm() * angle.min(step)
+                } else {
+                    Vector3::zeros()
+                };
+                (1.0, r)
+            }
+            None => (self.hold, Vector3::zeros()),
+        };
         let o = &mut block.objective;
         for k in 0..3 {
             for j in 0..7 {
                 o.x[(k, j)] = ks * kin.jacobian[(k, j)];
-                o.x[(3 + k, j)] = self.hold * ks * kin.jacobian[(3 + k, j)];
+                o.x[(3 + k, j)] = wa * ks * kin.jacobian[(3 + k, j)];
             }
             o.rhs[k] = err[k];
+            o.rhs[3 + k] = wa * rot[k];
         }
         for j in 0..7 {
             o.x[(6 + j, j)] = self.damping * ks;
