@@ -9,8 +9,16 @@ use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use common::{ArmState, Q_HOME, arm_kinematics};
-use nalgebra::{DMatrix, DVector, Isometry3};
+use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
 use nmr_control_optimizer::{Block, BlockSize};
+use saw_controllers::fixtures::{
+    damping::Damping,
+    follow::{CartesianRows, Follow},
+    joint_limits::JointLimits,
+    joint_velocity_limits::JointVelocityLimits,
+    plane::Plane,
+    sphere::Sphere,
+};
 use saw_controllers::{
     ConstantFixture, Context, Controller, Error, Fixture, KinematicsId, Mode, Reads, State, VfData,
     VfDataPiece,
@@ -272,4 +280,99 @@ fn updating_the_state_in_place_allocates_nothing() {
         }
     });
     assert_eq!(n, 0);
+}
+
+/// The same with six library fixtures: Follow, Damping, JointLimits (with slacks), JointVelocityLimits,
+/// Plane (with a slack) and Sphere, in velocity mode on the test arm, toggling three of them.
+#[test]
+fn a_steady_cycle_with_six_library_fixtures_allocates_nothing_even_when_toggling() {
+    let mut arm = ArmState::new(&Q_HOME);
+    arm.state
+        .add_offset_kinematics("tool", "flange", Isometry3::translation(0.0, 0.0, 0.1))
+        .unwrap();
+    let flange = arm.flange;
+    let joints = arm.joints;
+    let tool = arm.state.kinematics_id("tool").unwrap();
+    let p = arm.state.kinematics(tool).position();
+    let mut c = Controller::new(7, Mode::JointVelocity, arm.state);
+    let target = Isometry3::translation(p.x + 0.05, p.y, p.z - 0.05);
+    c.add(
+        "follow",
+        Follow::to_pose("tool", target, CartesianRows::Linear).unwrap(),
+    )
+    .unwrap();
+    c.add("damping", Damping::new(7, 0.01).unwrap()).unwrap();
+    let lower = [-2.8, -1.7, -2.8, -3.0, -2.8, -0.01, -2.8];
+    let upper = [2.8, 1.7, 2.8, -0.07, 2.8, 3.7, 2.8];
+    c.add(
+        "joint limits",
+        JointLimits::new("arm", &lower, &upper)
+            .unwrap()
+            .with_uniform_slacks(100.0, 0.01)
+            .unwrap(),
+    )
+    .unwrap();
+    c.add(
+        "velocity limits",
+        JointVelocityLimits::new("arm", &[2.0; 7]).unwrap(),
+    )
+    .unwrap();
+    c.add(
+        "floor",
+        Plane::new("tool", Vector3::z(), Vector3::new(0.0, 0.0, p.z - 0.02))
+            .unwrap()
+            .with_slack(10.0, 0.001)
+            .unwrap(),
+    )
+    .unwrap();
+    c.add(
+        "workspace",
+        Sphere::inside("tool", Vector3::new(p.x, p.y, p.z), 0.3).unwrap(),
+    )
+    .unwrap();
+    let qs: Vec<[f64; 7]> = (0..8)
+        .map(|i| {
+            let mut q = Q_HOME;
+            q[1] += 0.01 * i as f64;
+            q[5] -= 0.005 * i as f64;
+            q
+        })
+        .collect();
+    let poses: Vec<_> = qs.iter().map(|q| arm_kinematics(q)).collect();
+    let toggled = ["floor", "joint limits", "workspace"];
+    let cycle = |c: &mut Controller, i: usize| {
+        let k = i % poses.len();
+        c.state_mut().joint_state_mut(joints).set_positions(&qs[k]);
+        let kin = c.state_mut().kinematics_mut(flange);
+        kin.frame = poses[k].0;
+        kin.jacobian.copy_from(&poses[k].1);
+        let f = toggled[(i / 10) % toggled.len()];
+        match i % 10 {
+            0 => c.deactivate(f).unwrap(),
+            5 => c.activate(f).unwrap(),
+            _ => {}
+        }
+        let cmd = c.step(0.002);
+        assert!(cmd.x().iter().all(|v| v.is_finite()));
+        assert!(
+            !matches!(
+                cmd.outcome(),
+                saw_controllers::CycleStatus::FixtureFailed { .. }
+            ),
+            "{}",
+            cmd.outcome()
+        );
+        cmd.is_safe_stop()
+    };
+    for i in 0..40 {
+        cycle(&mut c, i);
+    }
+    let mut stops = 0;
+    let n = allocations_in(|| {
+        for i in 40..1040 {
+            stops += usize::from(cycle(&mut c, i));
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in 1000 cycles");
+    assert!(stops == 0 || stops == 1000, "{stops} safe stops");
 }
