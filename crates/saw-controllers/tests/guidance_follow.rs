@@ -230,6 +230,8 @@ fn the_step_cap_bounds_each_cycle() {
     let mut opt = ControlOptimizer::new(7);
     let mut prev = arm.state.kinematics(arm.flange).frame;
     let mut done = None;
+    let (e0p, e0r) = follow.error(&arm.state).unwrap();
+    let (ep0, er0) = (e0p.norm(), e0r.norm());
     for c in 0..400 {
         let x = cycle(
             &mut opt,
@@ -253,10 +255,9 @@ fn the_step_cap_bounds_each_cycle() {
         }
     }
     // The capped approach takes at least distance / cap cycles and still arrives.
-    let (ep0, er0) = (0.2f64, 0.5f64);
     let c = done.expect("converges");
     assert!(
-        c as f64 >= (ep0 / cap_p).min(er0 / cap_r) * 0.9,
+        (c + 1) as f64 >= (ep0 / cap_p).max(er0 / cap_r) / 1.02 && ep0 > 10.0 * cap_p,
         "{c} cycles"
     );
 }
@@ -345,4 +346,53 @@ fn names_state_and_sizes_are_checked() {
         fill(&mut opt, &mut [&mut f], &c),
         Err(Error::NonFinite { .. })
     ));
+}
+
+/// The closed loop through the optimizer's own solve (common::run_cycle), against the reference
+/// least-squares solve of the same tableau, every cycle.
+#[test]
+fn closed_loop_through_the_optimizer_backends() {
+    use nmr_control_optimizer::{BackendKind, Settings};
+    use saw_controllers::fixtures::damping::Damping;
+    let q_target = [0.4, -0.1, 0.3, -1.7, 0.3, 1.9, 0.2];
+    let (goal, _) = arm_kinematics(&q_target);
+    for backend in [BackendKind::Clarabel] {
+        let mut arm = ArmState::new(&Q_HOME);
+        let mut follow = Follow::to_pose("flange", goal, CartesianRows::Full).unwrap();
+        let mut damp = Damping::new(7, 1e-3).unwrap();
+        follow.initialize(&arm.state).unwrap();
+        damp.initialize(&arm.state).unwrap();
+        let settings = Settings {
+            backend,
+            ..Settings::default()
+        };
+        let mut opt = ControlOptimizer::with_settings(7, settings).unwrap();
+        let mut reference = ControlOptimizer::new(7);
+        for _ in 0..15 {
+            let c = ctx(&arm.state, Mode::JointIncrement, 0.01);
+            let x_ref = cycle(&mut reference, &mut [&mut follow, &mut damp], &c).unwrap();
+            let sol = common::run_cycle(&mut opt, &mut [&mut follow, &mut damp], &c).unwrap();
+            assert!(sol.status.is_optimal(), "{:?}", sol.status);
+            for j in 0..7 {
+                close(
+                    sol.x[j],
+                    x_ref[j],
+                    1e-7 * (1.0 + x_ref.norm()),
+                    "backend vs reference",
+                );
+            }
+            let q: Vec<f64> = arm
+                .q()
+                .iter()
+                .enumerate()
+                .map(|(j, q)| q + sol.x[j])
+                .collect();
+            arm.set_q(&q);
+        }
+        let (ep, er) = follow.error(&arm.state).unwrap();
+        assert!(
+            ep.norm() < 1e-6 && er.norm() < 1e-6,
+            "{backend:?}: {ep} {er}"
+        );
+    }
 }
