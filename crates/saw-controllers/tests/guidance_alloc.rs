@@ -143,6 +143,6 @@ fn filling_the_guidance_fixtures_does_not_allocate() {
     assert_eq!(counted, 0, "allocations while filling");
     // The counter works.
     let before = allocations();
-    let v = vec![1.0f64; 3];
+    let v: Vec<f64> = (0..3).map(f64::from).collect();
     assert!(allocations() > before && v.len() == 3);
 }
