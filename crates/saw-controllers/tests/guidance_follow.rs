@@ -339,6 +339,24 @@ fn names_state_and_sizes_are_checked() {
     let mut big = ControlOptimizer::new(9);
     let t = fill(&mut big, &mut [&mut f], &c).unwrap();
     assert!((0..6).all(|i| t.c[(i, 7)] == 0.0 && t.c[(i, 8)] == 0.0));
+    // A slightly non-unit quaternion in the state is renormalised (upstream's FromNormalized); a zero one
+    // is an error.
+    let t_unit = fill(&mut opt, &mut [&mut f], &c).unwrap();
+    let rot = arm.state.kinematics(arm.flange).frame.rotation;
+    arm.state.kinematics_mut(arm.flange).frame.rotation =
+        UnitQuaternion::new_unchecked(rot.into_inner() * 1.001);
+    let c = ctx(&arm.state, Mode::JointIncrement, 0.01);
+    let t_scaled = fill(&mut opt, &mut [&mut f], &c).unwrap();
+    assert!((&t_scaled.d - &t_unit.d).norm() < 1e-12);
+    arm.state.kinematics_mut(arm.flange).frame.rotation =
+        UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(0.0, 0.0, 0.0, 0.0));
+    let c = ctx(&arm.state, Mode::JointIncrement, 0.01);
+    assert!(matches!(
+        fill(&mut opt, &mut [&mut f], &c),
+        Err(Error::NonFinite { .. })
+    ));
+    assert!(f.error(&arm.state).is_err());
+    arm.state.kinematics_mut(arm.flange).frame.rotation = rot;
     // A NaN in the Jacobian is reported, not written.
     arm.state.kinematics_mut(arm.flange).jacobian[(2, 3)] = f64::NAN;
     let c = ctx(&arm.state, Mode::JointIncrement, 0.01);
