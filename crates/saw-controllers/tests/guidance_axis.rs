@@ -439,3 +439,32 @@ fn axis_fixtures_validate_parameters() {
         Err(Error::NonFinite { .. })
     ));
 }
+
+#[test]
+fn align_axis_leaves_an_opposite_axis() {
+    // The axis starts exactly opposite to the goal direction: the error is pi about some axis across m.
+    let mut arm = ArmState::new(&Q_HOME);
+    let m0 = arm.state.kinematics(arm.flange).frame.rotation * Vector3::z();
+    let mut f = FixOrientation::align_axis("flange", Vector3::z(), -m0)
+        .unwrap()
+        .with_gain(0.3)
+        .unwrap();
+    let mut damp = Damping::new(7, 1e-3).unwrap();
+    f.initialize(&arm.state).unwrap();
+    let e = f.error(&arm.state).unwrap();
+    close(e.norm(), std::f64::consts::PI, 1e-12, "opposite: pi");
+    assert!(e.dot(&m0).abs() < 1e-12, "about an axis across m");
+    let mut opt = ControlOptimizer::new(7);
+    for _ in 0..120 {
+        let st = arm.state.clone();
+        let x = cycle(
+            &mut opt,
+            &mut [&mut f, &mut damp],
+            &ctx(&st, Mode::JointIncrement, 0.01),
+        )
+        .unwrap();
+        step(&mut arm, &x, 1.0);
+    }
+    let m = arm.state.kinematics(arm.flange).frame.rotation * Vector3::z();
+    assert!(m.angle(&-m0) < 1e-6, "{}", m.angle(&-m0));
+}
