@@ -324,3 +324,41 @@ fn compliance_and_velocity_validate_parameters_and_state() {
         Err(Error::NotInitialized)
     ));
 }
+
+#[test]
+fn the_deadband_ignores_small_readings() {
+    let mut arm = arm_with_sensor(&Q_HOME, &[0.3, 0.4, 0.0, 0.0, 0.0, 0.1]);
+    let mut sc = SensorCompliance::new("tool", "ft", CartesianRows::Full, &[1.0; 6])
+        .unwrap()
+        .with_deadband(1.0, 0.5)
+        .unwrap();
+    sc.initialize(&arm.state).unwrap();
+    let dt = 0.01;
+    let mut opt = ControlOptimizer::new(7);
+    let t = fill(
+        &mut opt,
+        &mut [&mut sc],
+        &ctx(&arm.state, Mode::JointIncrement, dt),
+    )
+    .unwrap();
+    assert!(t.d.iter().all(|v| *v == 0.0), "inside the band: no motion");
+    // |f| = 5 N: the band takes 1 N off along f; |tau| = 0.2 < 0.5 stays ignored.
+    let id = arm.state.sensor_id("ft").unwrap();
+    arm.state
+        .sensor_mut(id)
+        .set_values(&[3.0, 4.0, 0.0, 0.0, 0.2, 0.0]);
+    let t = fill(
+        &mut opt,
+        &mut [&mut sc],
+        &ctx(&arm.state, Mode::JointIncrement, dt),
+    )
+    .unwrap();
+    close(t.d[0], 3.0 * 0.8 * dt, 1e-15, "fx");
+    close(t.d[1], 4.0 * 0.8 * dt, 1e-15, "fy");
+    assert!(t.d.iter().skip(2).all(|v| *v == 0.0));
+    let invalid =
+        |r: Result<SensorCompliance, Error>| matches!(r, Err(Error::InvalidParameter { .. }));
+    let sc = || SensorCompliance::new("tool", "ft", CartesianRows::Linear, &[1.0; 3]).unwrap();
+    assert!(invalid(sc().with_deadband(-1.0, 0.0)));
+    assert!(invalid(sc().with_deadband(0.0, f64::NAN)));
+}
