@@ -264,29 +264,31 @@ fn the_step_cap_bounds_each_cycle() {
 
 #[test]
 fn velocity_mode_gives_the_same_motion() {
+    use guidance_support::reference_cycle;
+    use saw_controllers::fixtures::damping::Damping;
     let arm = ArmState::new(&CONFIGS[2]);
     let mut follow = Follow::to_pose("flange", target_pose(), CartesianRows::Full)
         .unwrap()
         .with_gain(0.2)
         .unwrap();
+    let mut damp = Damping::new(7, 1e-2).unwrap();
     follow.initialize(&arm.state).unwrap();
     let dt = 0.004;
+    let inc = ctx(&arm.state, Mode::JointIncrement, dt);
+    let vel = ctx(&arm.state, Mode::JointVelocity, dt);
     let mut opt = ControlOptimizer::new(7);
-    let x_inc = cycle(
-        &mut opt,
-        &mut [&mut follow],
-        &ctx(&arm.state, Mode::JointIncrement, dt),
-    )
-    .unwrap();
-    let x_vel = cycle(
-        &mut opt,
-        &mut [&mut follow],
-        &ctx(&arm.state, Mode::JointVelocity, dt),
-    )
-    .unwrap();
+    // The minimum-norm solution of Follow alone (6 rows, 7 joints: a null space).
+    let x_inc = reference_cycle(&mut opt, &mut [&mut follow], &inc).unwrap();
+    let x_vel = reference_cycle(&mut opt, &mut [&mut follow], &vel).unwrap();
     assert!(x_inc.norm() > 1e-3);
     for j in 0..7 {
         close(x_vel[j] * dt, x_inc[j], 1e-12, "x_vel dt vs x_inc");
+    }
+    // Damped (unique optimum), through the native solver.
+    let x_inc = cycle(&mut opt, &mut [&mut follow, &mut damp], &inc).unwrap();
+    let x_vel = cycle(&mut opt, &mut [&mut follow, &mut damp], &vel).unwrap();
+    for j in 0..7 {
+        close(x_vel[j] * dt, x_inc[j], 1e-10, "x_vel dt vs x_inc (solver)");
     }
 }
 
@@ -374,7 +376,7 @@ fn closed_loop_through_the_optimizer_backends() {
     use saw_controllers::fixtures::damping::Damping;
     let q_target = [0.4, -0.1, 0.3, -1.7, 0.3, 1.9, 0.2];
     let (goal, _) = arm_kinematics(&q_target);
-    for backend in [BackendKind::Clarabel] {
+    for backend in [BackendKind::ActiveSet, BackendKind::Clarabel] {
         let mut arm = ArmState::new(&Q_HOME);
         let mut follow = Follow::to_pose("flange", goal, CartesianRows::Full).unwrap();
         let mut damp = Damping::new(7, 1e-3).unwrap();

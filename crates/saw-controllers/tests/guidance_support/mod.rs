@@ -54,8 +54,34 @@ impl Tableau {
     }
 }
 
-/// One cycle: fill and solve (reference least squares). Returns x.
+/// One cycle: fill, then solve with the optimizer's own backend (the native active-set solver by default),
+/// checked against the reference least-squares solve of the same tableau: the backend's status is optimal
+/// and its objective value is the reference optimum (x itself may differ along a null space of C).
+/// Returns the backend's x.
 pub fn cycle(
+    optimizer: &mut ControlOptimizer,
+    fixtures: &mut [&mut dyn Fixture],
+    ctx: &Context<'_>,
+) -> Result<DVector<f64>, Error> {
+    let t = fill(optimizer, fixtures, ctx)?;
+    let x_ref = t.solve();
+    let sol = optimizer.solve()?;
+    assert!(sol.status.is_optimal(), "{:?}", sol.status);
+    let x = DVector::from_fn(t.c.ncols(), |i, _| sol.x[i]);
+    assert!(x.iter().all(|v| v.is_finite()));
+    let (r, r_ref) = (
+        (&t.c * &x - &t.d).norm_squared(),
+        (&t.c * &x_ref - &t.d).norm_squared(),
+    );
+    assert!(
+        (r - r_ref).abs() <= 1e-9 * (1.0 + t.d.norm_squared()),
+        "backend objective {r} vs reference {r_ref}"
+    );
+    Ok(x)
+}
+
+/// One cycle solved by the reference least squares only (the minimum-norm solution).
+pub fn reference_cycle(
     optimizer: &mut ControlOptimizer,
     fixtures: &mut [&mut dyn Fixture],
     ctx: &Context<'_>,
