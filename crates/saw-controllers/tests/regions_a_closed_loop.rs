@@ -8,7 +8,7 @@ mod regions_a_support;
 use common::{ArmState, Q_HOME, arm_kinematics};
 use nalgebra::{Isometry3, Point3, Vector3};
 use nmr_control_optimizer::ControlOptimizer;
-use regions_a_support::{TrackJoints, TrackPoint, cycle};
+use regions_a_support::{TrackJoints, TrackPoint, cycle, reference_solve};
 use saw_controllers::fixtures::cartesian_limits::CartesianLimits;
 use saw_controllers::fixtures::joint_acceleration_limits::JointAccelerationLimits;
 use saw_controllers::fixtures::joint_limits::JointLimits;
@@ -143,8 +143,16 @@ fn plane_is_never_crossed() {
     sim.init(&mut fx);
     let (mut min_d, mut e_max) = (f64::INFINITY, 0.0f64);
     let mut last = 0.0;
-    for _ in 0..1000 {
+    for k in 0..1000 {
         let st = sim.step(&mut fx);
+        if k % 100 == 0 {
+            // Cross-check the backend on this cycle's tableau with the independent reference solve (the same
+            // solver while the native backend is not built; a real cross-check once it is).
+            let z_ref = reference_solve(&mut sim.opt);
+            for (a, b) in st.z.iter().zip(&z_ref) {
+                assert!((a - b).abs() < 1e-6, "cycle {k}: {a} vs reference {b}");
+            }
+        }
         // The row holds for the linearised motion.
         let d_before = n.dot(&(st.p_before - (p_start - 0.05 * n)));
         assert!(d_before + n.dot(&st.predicted) >= d_before - gain * (d_before - margin) - 1e-9);

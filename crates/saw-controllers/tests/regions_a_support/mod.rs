@@ -1,5 +1,6 @@
 //! Support for the closed-loop tests of the limit and half-space fixtures: tracking objectives (test-local
-//! fixtures), a solve through the optimizer, and an independent Clarabel reference solve of the same tableau.
+//! fixtures), a solve through the project's optimizer, and an independent reference solve of the same
+//! tableau by the Clarabel crate directly (a cross-check of the backend used).
 #![allow(dead_code)]
 
 use clarabel::algebra::CscMatrix;
@@ -7,7 +8,7 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use nalgebra::Vector3;
-use nmr_control_optimizer::{ControlOptimizer, Error as OptError};
+use nmr_control_optimizer::{BackendKind, ControlOptimizer, Error as OptError, Settings};
 use saw_controllers::geometry::set_linear_row;
 use saw_controllers::{
     Block, BlockSize, Context, Error, Fixture, JointStateId, KinematicsId, State,
@@ -102,14 +103,43 @@ impl Fixture for TrackJoints {
 
 /// Fills the tableau from `fixtures` (one protocol cycle) and solves it. Returns z = [x; s].
 ///
-/// The optimizer's own backend is used; while the native and Clarabel backends are still being written on
-/// their branches (they answer `Error::Protocol("... not built yet")`), the same tableau is solved by the
-/// Clarabel crate directly ([`reference_solve`]), so the closed loops test the fixtures either way.
+/// The project's default (native active-set) backend is used. While it is still being written on its
+/// branch (it answers `Error::Protocol("... not built yet")`), the tableau is solved by [`reference_solve`]
+/// (the Clarabel crate called directly, with tight tolerances). The project's Clarabel backend is not used
+/// by default (set `REGIONS_A_BACKEND=clarabel` to use it): with its default settings it reported `IterationLimit` on the joint-limit slack loop (slack costs
+/// 1e-3 / 1e3) and agreed across the two modes only to ~1.5e-6 in dq.
 pub fn cycle(
     opt: &mut ControlOptimizer,
     fixtures: &mut [&mut dyn Fixture],
     ctx: &Context<'_>,
 ) -> Vec<f64> {
+    fill(opt, fixtures, ctx);
+    if std::env::var("REGIONS_A_BACKEND").as_deref() == Ok("clarabel") {
+        // Opt-in: run the loops through the project's Clarabel backend instead.
+        let settings = Settings {
+            backend: BackendKind::Clarabel,
+            ..Settings::default()
+        };
+        opt.solver_mut().set_settings(settings).unwrap();
+    }
+    match opt.solve() {
+        Ok(sol) => {
+            assert!(
+                sol.status.is_optimal(),
+                "status {:?} after {} iterations, x = {:?}",
+                sol.status,
+                sol.iterations,
+                sol.x
+            );
+            sol.x.iter().copied().collect()
+        }
+        Err(OptError::Protocol(msg)) if msg.contains("not built") => reference_solve(opt),
+        Err(e) => panic!("solve failed: {e}"),
+    }
+}
+
+/// One protocol cycle's filling pass.
+pub fn fill(opt: &mut ControlOptimizer, fixtures: &mut [&mut dyn Fixture], ctx: &Context<'_>) {
     opt.reset_indices();
     for f in fixtures.iter() {
         opt.reserve_space(f.size(ctx.state));
@@ -120,14 +150,6 @@ pub fn cycle(
         let size = f.size(ctx.state);
         let mut block = opt.block(size).unwrap();
         f.update_data(ctx, &mut block).unwrap();
-    }
-    match opt.solve() {
-        Ok(sol) => {
-            assert!(sol.status.is_optimal(), "status {:?}", sol.status);
-            sol.x.iter().copied().collect()
-        }
-        Err(OptError::Protocol(msg)) if msg.contains("not built") => reference_solve(opt),
-        Err(e) => panic!("solve failed: {e}"),
     }
 }
 
