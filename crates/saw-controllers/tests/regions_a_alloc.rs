@@ -60,6 +60,9 @@ fn filling_does_not_allocate() {
     arm.state
         .add_offset_kinematics("tip", "flange", Isometry3::translation(0.0, 0.0, 0.1))
         .unwrap();
+    arm.state
+        .add_kinematics(saw_controllers::Kinematics::new("table", "arm", 7))
+        .unwrap();
     arm.set_q(&Q_HOME);
     let p = arm
         .state
@@ -69,6 +72,8 @@ fn filling_does_not_allocate() {
         .unwrap()
         .with_slack(1.0, 0.01)
         .unwrap();
+    let mut table_plane =
+        Plane::attached("tip", "table", Vector3::z(), p - Vector3::z() * 0.1).unwrap();
     let mut poly = Polytope::aabb("tip", p - Vector3::repeat(0.2), p + Vector3::repeat(0.2))
         .unwrap()
         .with_slacks(1.0, 0.01)
@@ -86,8 +91,16 @@ fn filling_does_not_allocate() {
         .unwrap();
     let mut jv = JointVelocityLimits::new("arm", &[1.0; 7]).unwrap();
     let mut ja = JointAccelerationLimits::new("arm", &[5.0; 7], &[-2.8; 7], &[2.8; 7]).unwrap();
-    let mut fixtures: [&mut dyn Fixture; 8] = [
-        &mut plane, &mut poly, &mut ball, &mut ws, &mut cart, &mut jl, &mut jv, &mut ja,
+    let mut fixtures: [&mut dyn Fixture; 9] = [
+        &mut plane,
+        &mut table_plane,
+        &mut poly,
+        &mut ball,
+        &mut ws,
+        &mut cart,
+        &mut jl,
+        &mut jv,
+        &mut ja,
     ];
     for f in fixtures.iter_mut() {
         f.initialize(&arm.state).unwrap();

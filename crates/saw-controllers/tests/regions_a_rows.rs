@@ -835,3 +835,38 @@ proptest::proptest! {
         proptest::prop_assert!(lo >= v - a * dt - 1e-12 && hi <= v + a * dt + 1e-12);
     }
 }
+
+#[test]
+fn attached_plane_follows_its_frame_consistently() {
+    // A plane fixed in a moving frame ("table"): n = R_F n_local, p0 = F p_local, in the row and the rhs.
+    let q = configs()[1];
+    let mut a = arm(&q);
+    a.state
+        .add_kinematics(saw_controllers::Kinematics::new("table", "arm", 7))
+        .unwrap();
+    let table = a.state.kinematics_id("table").unwrap();
+    let n_local = Vector3::new(0.1, 0.2, 1.0);
+    let p_local = Vector3::new(0.05, 0.0, -0.02);
+    let mut plane = Plane::attached("tip", "table", n_local, p_local)
+        .unwrap()
+        .with_margin(0.003)
+        .unwrap();
+    for (i, frame) in [
+        Isometry3::new(Vector3::new(0.3, 0.1, 0.2), Vector3::new(0.0, 0.5, 0.1)),
+        Isometry3::new(Vector3::new(-0.1, 0.2, 0.4), Vector3::new(0.7, -0.2, 0.3)),
+    ]
+    .iter()
+    .enumerate()
+    {
+        a.state.kinematics_mut(table).frame = *frame;
+        let f = fill(&mut plane, &a.state, Mode::JointIncrement, 0.01);
+        let n = frame.rotation * n_local.normalize();
+        let p0 = (frame * nalgebra::Point3::from(p_local)).coords;
+        assert!((plane.normal() - n).norm() < 1e-15, "frame {i}");
+        let g = |q: &[f64]| n.dot(&(tip(q) - p0));
+        assert_row(&f, 0, &g, &q, 1.0, 0.003);
+    }
+    // An unknown reference is an error at initialisation.
+    let mut bad = Plane::attached("tip", "nowhere", n_local, p_local).unwrap();
+    assert!(matches!(bad.initialize(&a.state), Err(Error::UnknownKinematics(n)) if n == "nowhere"));
+}
