@@ -161,6 +161,9 @@ fn plane_is_never_crossed() {
         min_d = min_d.min(d);
         last = d;
     }
+    eprintln!(
+        "plane: min distance {min_d:.6} (margin {margin}), max |e| {e_max:.2e}, final {last:.6}"
+    );
     assert!(e_max < 1e-3, "second-order error {e_max}");
     assert!(
         min_d >= margin - e_max / gain - 1e-9,
@@ -214,6 +217,9 @@ fn plane_slack_yields_by_at_most_its_limit() {
     assert!(s_cheap > 0.99 * limit);
     // An expensive slack barely yields.
     let (dear, s_dear) = run(1e3);
+    eprintln!(
+        "plane slack: cheap final {cheap:.6} (slack {s_cheap:.2e}), dear final {dear:.6} (slack {s_dear:.2e})"
+    );
     assert!(dear > margin - 0.1 * limit, "expensive: {dear}");
     assert!(s_dear < 0.1 * limit);
 }
@@ -243,6 +249,7 @@ fn polytope_is_never_left() {
         last = probe.depth(&st.p);
         min_depth = min_depth.min(last);
     }
+    eprintln!("polytope: min depth {min_depth:.6} (margin {margin}), max |e| {e_max:.2e}");
     assert!(e_max < 1e-3);
     assert!(
         min_depth >= margin - e_max / gain - 1e-9,
@@ -305,6 +312,9 @@ fn forbidden_ball_is_never_entered() {
         }
         min_c = min_c.min((st.p - c).norm() - radius);
     }
+    eprintln!(
+        "ball: min clearance {min_c:.6} (margin {margin}), max |e| {e_max:.2e}, binding {binding}"
+    );
     assert!(e_max < 1e-3);
     assert!(
         min_c >= margin - e_max / gain - 1e-9,
@@ -344,6 +354,7 @@ fn spherical_workspace_is_never_left() {
         min_c = min_c.min(last);
     }
     // The bound is the worst cycle's (fast tangential motion far from the wall counts too): a few mm here.
+    eprintln!("inside sphere: min clearance {min_c:.6} (margin {margin}), bound {tol:.2e}");
     assert!(tol < 1e-2, "tolerance {tol}");
     assert!(
         min_c >= margin - tol / gain - 1e-9,
@@ -391,6 +402,9 @@ fn cartesian_limits_bound_the_motion_and_the_position() {
         worst = worst.min(st.p.z - lo.z);
         last = st.p;
     }
+    eprintln!(
+        "cartesian: worst box distance {worst:.2e}, fastest {fastest:.6}, max |e| {e_max:.2e}"
+    );
     assert!(e_max < 1e-3);
     assert!(
         fastest > 0.99 * step * DT,
@@ -550,6 +564,7 @@ fn joint_decelerates_and_stops_at_its_limit() {
     }
     assert!(v_peak > 0.9, "never got going: {v_peak}");
     let k = stopped_at.expect("never stopped on the limit");
+    eprintln!("acceleration: peak {v_peak:.4} rad/s, on the limit with v = 0 at cycle {k}");
     assert!(k < 300, "took {k} cycles");
     assert!(v_prev[3].abs() < 1e-6);
     assert!((sim.arm.q()[3] - limit).abs() < 1e-6);
