@@ -547,6 +547,8 @@ fn joint_decelerates_and_stops_at_its_limit() {
         let q = sim.arm.q();
         for j in 0..7 {
             let v = st.dq[j] / DT;
+            // The speed limit (1 rad/s, JointVelocityLimits) holds too.
+            assert!(v.abs() <= 1.0 + 1e-8, "joint {j} speed {v}");
             assert!(
                 (v - v_prev[j]).abs() <= a_max * DT + 1e-8,
                 "joint {j} cycle {k}"
