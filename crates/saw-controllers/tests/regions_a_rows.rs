@@ -870,3 +870,42 @@ fn attached_plane_follows_its_frame_consistently() {
     let mut bad = Plane::attached("tip", "nowhere", n_local, p_local).unwrap();
     assert!(matches!(bad.initialize(&a.state), Err(Error::UnknownKinematics(n)) if n == "nowhere"));
 }
+
+#[test]
+fn fixtures_declare_what_they_read() {
+    let mut a = arm(&Q_HOME);
+    a.state
+        .add_kinematics(saw_controllers::Kinematics::new("table", "arm", 7))
+        .unwrap();
+    let tip_id = a.state.kinematics_id("tip").unwrap();
+    let table = a.state.kinematics_id("table").unwrap();
+    let z = Vector3::z();
+    let mut plane = Plane::attached("tip", "table", z, Vector3::zeros()).unwrap();
+    plane.initialize(&a.state).unwrap();
+    assert_eq!(plane.reads().kinematics, &[tip_id, table]);
+    let mut cart: Vec<Box<dyn Fixture>> = vec![
+        Box::new(Plane::new("tip", z, Vector3::zeros()).unwrap()),
+        Box::new(Polytope::aabb("tip", Vector3::repeat(-1.0), Vector3::repeat(1.0)).unwrap()),
+        Box::new(Sphere::inside("tip", Vector3::zeros(), 1.0).unwrap()),
+        Box::new(
+            CartesianLimits::new("tip")
+                .with_motion_box(&[0], &[-1.0], &[1.0])
+                .unwrap(),
+        ),
+    ];
+    for f in cart.iter_mut() {
+        f.initialize(&a.state).unwrap();
+        assert_eq!(f.reads().kinematics, &[tip_id]);
+        assert!(f.reads().joint_states.is_empty());
+    }
+    let mut joint: Vec<Box<dyn Fixture>> = vec![
+        Box::new(JointLimits::new("arm", &[-1.0], &[1.0]).unwrap()),
+        Box::new(JointVelocityLimits::new("arm", &[1.0]).unwrap()),
+        Box::new(JointAccelerationLimits::new("arm", &[1.0], &[-1.0], &[1.0]).unwrap()),
+    ];
+    for f in joint.iter_mut() {
+        f.initialize(&a.state).unwrap();
+        assert_eq!(f.reads().joint_states, &[a.joints]);
+        assert!(f.reads().kinematics.is_empty());
+    }
+}
