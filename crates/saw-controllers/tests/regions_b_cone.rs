@@ -171,7 +171,10 @@ fn tilt_loop(mode: Mode, steps: usize) -> (f64, f64, Vec<f64>, Vec<Vec<f64>>) {
             xs.push(z[..7].to_vec());
         },
     );
-    eprintln!("cone: max theta - (alpha - m) = {:e}", max_theta - (alpha - m));
+    eprintln!(
+        "cone: max theta - (alpha - m) = {:e}",
+        max_theta - (alpha - m)
+    );
     (max_theta, alpha - m, arm.q(), xs)
 }
 

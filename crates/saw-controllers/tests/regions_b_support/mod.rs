@@ -175,7 +175,7 @@ pub enum Backend {
 }
 
 /// The backend the closed-loop tests use.
-pub const BACKEND: Backend = Backend::Reference;
+pub const BACKEND: Backend = Backend::Optimizer;
 
 /// The agreement to expect between two closed loops that should be identical (the interior-point reference
 /// solver is accurate to about 1e-6 relative on degenerate cycles, where several polygon rows are active;
