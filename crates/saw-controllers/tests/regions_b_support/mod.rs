@@ -336,3 +336,60 @@ pub fn simulate(
         check(arm, step, &z);
     }
 }
+
+/// As [`simulate`], through the project's optimizer, and every cycle the same tableau is also solved by the
+/// Clarabel reference: the two z must agree to `tol` (max norm). Returns the largest difference seen.
+pub fn simulate_cross_checked(
+    arm: &mut ArmState,
+    fixtures: &mut [&mut dyn Fixture],
+    steps: usize,
+    tol: f64,
+    mut check: impl FnMut(&ArmState, usize, &[f64]),
+) -> f64 {
+    for f in fixtures.iter_mut() {
+        f.initialize(&arm.state).unwrap();
+    }
+    let mut opt = ControlOptimizer::new(7);
+    let mut worst: f64 = 0.0;
+    for step in 0..steps {
+        let ctx = Context {
+            state: &arm.state,
+            mode: Mode::JointIncrement,
+            dt: 0.01,
+        };
+        opt.reset_indices();
+        for f in fixtures.iter() {
+            opt.reserve_space(f.size(ctx.state));
+        }
+        opt.allocate();
+        opt.reset_indices();
+        for f in fixtures.iter_mut() {
+            let size = f.size(ctx.state);
+            let mut block = opt.block(size).unwrap();
+            f.update_data(&ctx, &mut block).unwrap();
+        }
+        let problem = opt.to_problem().unwrap();
+        let reference =
+            reference_solve(&problem).unwrap_or_else(|| panic!("step {step}: reference failed"));
+        let sol = opt.solve().unwrap();
+        assert!(sol.status.is_optimal(), "step {step}: {:?}", sol.status);
+        let z: Vec<f64> = (0..sol.x.nrows()).map(|i| sol.x[i]).collect();
+        let diff = z
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            diff <= tol,
+            "step {step}: optimizer and reference differ by {diff}"
+        );
+        worst = worst.max(diff);
+        let mut q = arm.q();
+        for j in 0..7 {
+            q[j] += z[j];
+        }
+        arm.set_q(&q);
+        check(arm, step, &z);
+    }
+    worst
+}
