@@ -135,13 +135,16 @@ fn slack_softens_every_row() {
     let mut cyl = Cylinder::inside("flange", p0, Vector3::z(), 0.05, 5)
         .unwrap()
         .with_slack(3.0, 0.01)
+        .unwrap()
+        .with_gain(0.5)
         .unwrap();
     let arm = ArmState::new(&q);
     cyl.initialize(&arm.state).unwrap();
     let f = fill(&mut cyl, &arm.state, Mode::JointIncrement, 0.01).unwrap();
     assert_eq!(f.a_slack.len(), 5);
     for row in &f.a_slack {
-        assert_eq!(row, &vec![1.0]);
+        // The slack moves the boundary (coefficient k), not the per-cycle rate.
+        assert_eq!(row, &vec![0.5]);
     }
     assert_eq!(f.slack_costs, vec![3.0]);
     assert_eq!(f.slack_limits, vec![0.01]);
@@ -151,7 +154,7 @@ fn slack_softens_every_row() {
     }
     assert!(
         f.b.iter()
-            .all(|b| (b + 0.05 * (PI / 5.0).cos()).abs() < 1e-12)
+            .all(|b| (b + 0.5 * 0.05 * (PI / 5.0).cos()).abs() < 1e-12)
     );
 }
 
@@ -312,7 +315,7 @@ fn closed_loop_slack_yields_by_at_most_its_limit() {
         .unwrap()
         .with_gain(0.3)
         .unwrap()
-        .with_slack(1.0, limit)
+        .with_slack(0.05, limit)
         .unwrap();
     let mut track = Track::new("tool", a, 0.002);
     let mut min_rho = f64::INFINITY;

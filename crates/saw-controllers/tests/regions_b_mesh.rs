@@ -420,3 +420,38 @@ fn joint_velocity_mode_gives_the_same_motion() {
         assert_close(xi, &scaled, tol, "x_vel dt = x_inc");
     }
 }
+
+#[test]
+fn closed_loop_slack_yields_by_at_most_its_limit() {
+    let (mut arm, tool) = arm_with_tool(&Q_HOME, tool_offset());
+    let p0 = arm.state.kinematics(tool).position();
+    let (m, limit) = (0.004, 0.003);
+    let c = p0 + Vector3::new(0.05, 0.0, 0.0);
+    let h = Vector3::new(0.03, 0.03, 0.03);
+    // A cheap slack: the target at the box centre pulls the point in; the region yields up to `limit`.
+    let mut mesh = MeshForbiddenRegion::cuboid("tool", c, h, 0.02)
+        .unwrap()
+        .with_margin(m)
+        .unwrap()
+        .with_gain(0.5)
+        .unwrap()
+        .with_slack(0.5, limit)
+        .unwrap();
+    let probe = mesh.clone();
+    let mut track = Track::new("tool", c, 0.002);
+    let mut min_sd = f64::INFINITY;
+    simulate(
+        &mut arm,
+        &mut [&mut mesh, &mut track],
+        400,
+        Mode::JointIncrement,
+        0.01,
+        |arm, step, z| {
+            let sd = probe.signed_distance(&arm.state.kinematics(tool).position());
+            min_sd = min_sd.min(sd);
+            assert!(z[7] >= -1e-12 && z[7] <= limit + 1e-12, "slack {}", z[7]);
+            assert!(sd >= m - limit - 1e-4, "step {step}: signed distance {sd}");
+        },
+    );
+    assert!(min_sd < m - 0.5 * limit, "it yielded: {min_sd}");
+}
