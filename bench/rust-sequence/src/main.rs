@@ -1,0 +1,143 @@
+//! `rust-sequence SEQ.jsonl [--backend active-set|clarabel] [--cold] [--out OUT.json] [--limit N]`
+//!
+//! Reads a JSON-lines file of problems (one problem file object per line, as written by
+//! bench/gen_sequence.py), then solves them in order with one [`Solver`] that keeps its workspace, and with it
+//! the previous active set (the warm start; `--cold` switches it off and forgets it before every solve).
+//! Only the solve is timed (`Instant` around `Solver::solve`; parsing happens before). Prints one JSON summary
+//! line (median, p99, p99.9, max and mean microseconds per solve, the worst iteration count, the number of
+//! solves that were not optimal); `--out` writes every step's status, x and iterations in the format of
+//! bench/py_solve.py, for compare.py's agreement check.
+
+use std::time::Instant;
+
+use nmr_control_optimizer::{BackendKind, Problem, Settings, Solution, Solver, Status};
+
+fn status_name(s: Status) -> &'static str {
+    match s {
+        Status::Optimal => "optimal",
+        Status::IterationLimit => "iteration_limit",
+        _ => "infeasible",
+    }
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    let i = ((p * sorted.len() as f64) as usize).min(sorted.len() - 1);
+    sorted[i]
+}
+
+fn run() -> Result<(), String> {
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let mut take = |flag: &str, has_value: bool| -> Option<String> {
+        let i = args.iter().position(|a| a == flag)?;
+        let v = if has_value {
+            if i + 1 >= args.len() {
+                return Some(String::new());
+            }
+            args.remove(i + 1)
+        } else {
+            String::from("yes")
+        };
+        args.remove(i);
+        Some(v)
+    };
+    let backend = match take("--backend", true).as_deref() {
+        None | Some("active-set") => BackendKind::ActiveSet,
+        Some("clarabel") => BackendKind::Clarabel,
+        Some(other) => return Err(format!("unknown backend {other:?}")),
+    };
+    let cold = take("--cold", false).is_some();
+    let out = take("--out", true);
+    let limit = match take("--limit", true) {
+        Some(v) => Some(v.parse::<usize>().map_err(|e| format!("--limit: {e}"))?),
+        None => None,
+    };
+    let path = match args.as_slice() {
+        [p] => p.clone(),
+        _ => {
+            return Err(
+                "usage: rust-sequence SEQ.jsonl [--backend active-set|clarabel] [--cold] [--out OUT.json] [--limit N]"
+                    .into(),
+            );
+        }
+    };
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{path}: {e}"))?;
+    let mut problems = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if limit.is_some_and(|l| problems.len() >= l) {
+            break;
+        }
+        if line.trim().is_empty() {
+            continue;
+        }
+        problems
+            .push(Problem::from_json_str(line).map_err(|e| format!("{path} line {}: {e}", i + 1))?);
+    }
+    if problems.is_empty() {
+        return Err(format!("{path}: no problems"));
+    }
+    let settings = Settings {
+        backend,
+        warm_start: !cold,
+        ..Settings::default()
+    };
+    let mut solver = Solver::new(settings).map_err(|e| e.to_string())?;
+    let mut solution = Solution::default();
+    let mut times = Vec::with_capacity(problems.len());
+    let mut steps = Vec::with_capacity(problems.len());
+    let mut worst_iterations = 0;
+    let mut not_optimal = 0;
+    for p in &problems {
+        if cold {
+            solver.forget_warm_start();
+        }
+        let t0 = Instant::now();
+        let r = solver.solve(p.as_ref(), &mut solution);
+        let dt = t0.elapsed().as_secs_f64() * 1e6;
+        r.map_err(|e| e.to_string())?;
+        times.push(dt);
+        worst_iterations = worst_iterations.max(solution.iterations);
+        if solution.status != Status::Optimal {
+            not_optimal += 1;
+        }
+        if out.is_some() {
+            let x: Vec<f64> = solution.x.iter().copied().collect();
+            steps.push(serde_json::json!({
+                "status": status_name(solution.status),
+                "x": x,
+                "iterations": solution.iterations,
+            }));
+        }
+    }
+    let name = match (backend, cold) {
+        (BackendKind::Clarabel, _) => "ours-clarabel",
+        (_, true) => "ours-cold",
+        _ => "ours",
+    };
+    if let Some(out) = out {
+        let doc = serde_json::json!({"solver": name, "steps": steps});
+        std::fs::write(&out, doc.to_string()).map_err(|e| format!("{out}: {e}"))?;
+    }
+    let mean = times.iter().sum::<f64>() / times.len() as f64;
+    let mut sorted = times.clone();
+    sorted.sort_by(f64::total_cmp);
+    let summary = serde_json::json!({
+        "solver": name,
+        "steps": times.len(),
+        "us_median": percentile(&sorted, 0.5),
+        "us_p99": percentile(&sorted, 0.99),
+        "us_p999": percentile(&sorted, 0.999),
+        "us_max": sorted[sorted.len() - 1],
+        "us_mean": mean,
+        "worst_iterations": worst_iterations,
+        "not_optimal": not_optimal,
+    });
+    println!("{summary}");
+    Ok(())
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("rust-sequence: {e}");
+        std::process::exit(2);
+    }
+}
