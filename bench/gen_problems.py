@@ -161,6 +161,9 @@ def main():
         for k in range(INSTANCES):
             doc = {"name": "%s_%d" % (fam, k), "family": fam}
             doc.update(fn(k))
+            # x = 0 satisfies every row of every family, so each problem is feasible; its optimum is not stored:
+            # compare.py takes the solvers' consensus (the median of the feasible answers' objectives).
+            doc["expected"] = {"status": "optimal"}
             doc["meta"] = {"generator": "bench/gen_problems.py", "what": what}
             assert all(math.isfinite(v) for row in doc["C"] + doc["A"] + doc["E"] for v in row)
             with open(os.path.join(out, doc["name"] + ".json"), "w") as fh:

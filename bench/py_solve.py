@@ -35,11 +35,17 @@ import numpy as np
 INF = 1e20  # "no upper bound" for the solvers that take l <= Ax <= u
 
 SETTINGS = {
-    # DAQP: primal_tol tightened from its 1e-6 default (an absolute violation the 1e-7 check would flag);
-    # eps_prox < 0: automatic proximal regularisation when H is singular (rank-deficient C).
-    "daqp": dict(primal_tol=1e-9, eps_prox=-1.0, iter_limit=10000),
+    # DAQP: primal_tol tightened from its 1e-6 default (an absolute violation the 1e-7 check would flag).
+    # Its default eps_prox = 0 needs H positive definite; when H is singular (rank-deficient C; decided in
+    # prepare(), outside the timer) the proximal settings of "daqp_singular" are used: its automatic mode
+    # (eps_prox < 0) stopped 5e-3 high on s7_dense_eq with the default eta_prox and needed ~1000 iterations with
+    # eta_prox = 1e-12; a forced eps_prox = 1e-6 with eta_prox = 1e-12 was exact in a few iterations.
+    "daqp": dict(primal_tol=1e-9, iter_limit=10000),
+    "daqp_singular": dict(primal_tol=1e-9, iter_limit=10000, eps_prox=1e-6, eta_prox=1e-12),
     "quadprog": {},
-    "proxsuite": dict(eps_abs=1e-9, eps_rel=0.0, max_iter=10000),
+    # ProxQP: it does not detect the infeasibility of the infeasible family (it runs to max_iter; with 10000 one
+    # solve took 150 s), so max_iter is capped at 500 (the feasible problems here need at most about 100).
+    "proxsuite": dict(eps_abs=1e-9, eps_rel=0.0, max_iter=500),
     "osqp": dict(eps_abs=1e-9, eps_rel=1e-9, eps_prim_inf=1e-9, eps_dual_inf=1e-9, polishing=True,
                  max_iter=200000, verbose=False),
     "clarabel": dict(tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10),
@@ -127,7 +133,10 @@ class Daqp:
         bu = np.concatenate([f, np.full(len(b), INF)])
         bl = np.concatenate([f, b])
         sense = np.concatenate([np.full(len(f), 5), np.zeros(len(b))]).astype(np.int32)
-        return dict(H=H, g=g, M=M, bu=bu, bl=bl, sense=sense)
+        ev = np.linalg.eigvalsh(H)
+        singular = ev[0] <= 1e-12 * max(ev[-1], 1e-300)
+        return dict(H=H, g=g, M=M, bu=bu, bl=bl, sense=sense,
+                    settings=SETTINGS["daqp_singular" if singular else "daqp"])
 
     def _result(self, x, flag, info):
         st = "optimal" if flag in (1, 2) else ("infeasible" if flag == -1 else "exitflag_%d" % flag)
@@ -135,13 +144,13 @@ class Daqp:
 
     def cold(self, s):
         x, _, flag, info = self.daqp.solve(s["H"], s["g"], s["M"], s["bu"], s["bl"], s["sense"],
-                                           **SETTINGS["daqp"])
+                                           **s["settings"])
         return self._result(x, flag, info)
 
     def warm_init(self, s):
         self.model = self.daqp.Model()
         self.model.setup(s["H"], s["g"], s["M"], s["bu"], s["bl"], s["sense"])
-        self.model.settings = SETTINGS["daqp"]
+        self.model.settings = s["settings"]
 
     def warm_step(self, s):
         self.model.update(H=s["H"], f=s["g"], A=s["M"], bupper=s["bu"], blower=s["bl"])
@@ -344,7 +353,7 @@ def time_file(ad, path, target_s, max_reps):
     t0 = time.perf_counter_ns()
     res = ad.cold(state)  # warm-up, and the estimate of the cost
     first = (time.perf_counter_ns() - t0) * 1e-9
-    reps = int(max(5, min(max_reps, target_s / max(first, 1e-7))))
+    reps = int(max(5 if first < 0.05 else 1, min(max_reps, target_s / max(first, 1e-7))))
     walls, internals = [], []
     for _ in range(reps):
         t0 = time.perf_counter_ns()
@@ -404,7 +413,8 @@ def main():
             return v
         return default
 
-    print(json.dumps({"solver": ad.name, "version": ad.version, "settings": SETTINGS[ad.name]}), flush=True)
+    settings = {k: v for k, v in SETTINGS.items() if k.startswith(ad.name)}
+    print(json.dumps({"solver": ad.name, "version": ad.version, "settings": settings}), flush=True)
     if mode == "files":
         target = opt("--target-ms", 150.0, float) * 1e-3
         max_reps = opt("--max-reps", 20000, int)
