@@ -45,7 +45,8 @@ SETTINGS = {
     "quadprog": {},
     # ProxQP: it does not detect the infeasibility of the infeasible family (it runs to max_iter; with 10000 one
     # solve took 150 s), so max_iter is capped at 500 (the feasible problems here need at most about 100).
-    "proxsuite": dict(eps_abs=1e-9, eps_rel=0.0, max_iter=500),
+    # eps_abs = 1e-9 left robot objectives 2e-6..6e-6 high; 1e-11 agrees at about the same cost.
+    "proxsuite": dict(eps_abs=1e-11, eps_rel=0.0, max_iter=500),
     "osqp": dict(eps_abs=1e-9, eps_rel=1e-9, eps_prim_inf=1e-9, eps_dual_inf=1e-9, polishing=True,
                  max_iter=200000, verbose=False),
     "clarabel": dict(tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10),
