@@ -31,7 +31,6 @@ fi
 
 echo "== building nmr-solve and rust-sequence (release)" >&2
 cargo build --release -p nmr-solve >&2
-cp -n Cargo.lock "$HERE/rust-sequence/Cargo.lock" 2>/dev/null || true
 cargo build --release --manifest-path "$HERE/rust-sequence/Cargo.toml" --target-dir "$ROOT/target" >&2
 
 echo "== problems" >&2
