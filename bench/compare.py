@@ -98,28 +98,43 @@ def norm_status(s):
     return s
 
 
-def reps_for(n):
-    return 20000 if n <= 13 else (5000 if n <= 26 else 1000)
+def reps_for(n, backend):
+    if backend == "clarabel":
+        return 50 if n <= 13 else 20
+    return 5000 if n <= 13 else (2000 if n <= 26 else 500)
 
 
 def run_ours(files, docs, backend, quick):
+    """Our solver through bench/rust-sequence --file (per-solve medians, like the Python harness) and through
+    the CLI, nmr-solve --repeat (its median over batches: reported alongside, load-sensitive)."""
     res = {}
-    if not os.path.exists(NMR_SOLVE):
-        log("  %s missing: ours not run" % NMR_SOLVE)
+    if not os.path.exists(RUST_SEQ):
+        log("  %s missing: ours not run" % RUST_SEQ)
         return res
     for path in files:
         n = len(docs[path]["C"][0]) if docs[path]["C"] else len(docs[path]["A"][0])
-        reps = reps_for(n) if backend == "active-set" else (50 if n > 13 else 200)
+        reps = reps_for(n, backend)
         if quick:
             reps = max(10, reps // 10)
-        cmd = [NMR_SOLVE, path, "--repeat", str(reps)] + (["--backend", backend] if backend != "active-set" else [])
+        bk = ["--backend", backend]
         try:
-            p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+            p = subprocess.run([RUST_SEQ, "--file", path, "--repeat", str(reps)] + bk, capture_output=True,
+                               text=True, timeout=600)
             out = last_json(p.stdout) or {"status": "error: no JSON (%s)" % p.stderr.strip()[:120]}
         except subprocess.TimeoutExpired:
             out = {"status": "timeout"}
-        r = {"status": out.get("status"), "x": out.get("x"), "us": out.get("us_per_solve"),
-             "us_warm": out.get("us_per_solve_warm"), "iterations": out.get("iterations"), "reps": reps}
+        r = {"status": out.get("status"), "x": out.get("x"), "us": out.get("us_cold"),
+             "us_warm": out.get("us_warm"), "iterations": out.get("iterations"), "reps": reps}
+        if os.path.exists(NMR_SOLVE):
+            try:
+                p = subprocess.run([NMR_SOLVE, path, "--repeat", str(reps)] + bk, capture_output=True, text=True,
+                                   timeout=600)
+                o = last_json(p.stdout) or {}
+            except subprocess.TimeoutExpired:
+                o = {"status": "timeout"}
+            r["cli_status"] = o.get("status")
+            r["cli_us_per_solve"] = o.get("us_per_solve")
+            r["cli_us_per_solve_warm"] = o.get("us_per_solve_warm")
         res[path] = r
     return res
 
@@ -321,6 +336,9 @@ def main():
     t0 = time.time()
     log("ours (native) ...")
     results["ours"] = run_ours(files, docs, "active-set", quick)
+    for path, r in results["ours"].items():
+        if r.get("cli_status") is not None and norm_status(r["cli_status"]) != norm_status(r["status"]):
+            log("  nmr-solve says %s, the library %s: %s" % (r["cli_status"], r["status"], path))
     log("ours (Clarabel backend) ...")
     results["ours-clarabel"] = run_ours(files, docs, "clarabel", quick)
     if with_python:
@@ -406,8 +424,9 @@ def main():
                                                                                       c["steps"]))
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
-    lines.append("Timers: ours = nmr-solve --repeat (median of batches, cold: warm start forgotten before each "
-                 "solve; 'ours warm' re-solves the same problem warm). Python solvers: the solver's own timer "
+    lines.append("Timers: ours = bench/rust-sequence --file FILE --repeat N: each solve timed on its own, median "
+                 "(cold: warm start forgotten before each solve; 'ours warm' re-solves the same problem warm); "
+                 "nmr-solve --repeat's own numbers (median over batches) are in results.json. Python solvers: the solver's own timer "
                  "where it has one (DAQP setup+solve, ProxQP setup+solve, OSQP run time), else "
                  "perf_counter around the call (quadprog, Clarabel: constructor + solve); median over repetitions. "
                  "Sequence row: every solver timed per step around update + solve (Python: wall time including "

@@ -1,4 +1,10 @@
 //! `rust-sequence SEQ.jsonl [--backend active-set|clarabel] [--cold] [--out OUT.json] [--limit N]`
+//! `rust-sequence --file FILE --repeat N [--backend active-set|clarabel]`
+//!
+//! With `--file`: one problem file solved N times cold (warm start forgotten before each solve, outside the
+//! timer) and N times warm (the same problem re-solved), each solve timed on its own; prints the medians
+//! (`us_cold`, `us_warm`), status, x and iterations. Per-solve medians, like the Python harness's, are robust
+//! against the time slicing of a loaded machine (a batch of a thousand solves is not).
 //!
 //! Reads a JSON-lines file of problems (one problem file object per line, as written by
 //! bench/gen_sequence.py), then solves them in order with one [`Solver`] that keeps its workspace, and with it
@@ -51,6 +57,14 @@ fn run() -> Result<(), String> {
         Some(v) => Some(v.parse::<usize>().map_err(|e| format!("--limit: {e}"))?),
         None => None,
     };
+    if let Some(file) = take("--file", true) {
+        let repeat = match take("--repeat", true) {
+            Some(v) => v.parse::<usize>().map_err(|e| format!("--repeat: {e}"))?,
+            None => 1000,
+        }
+        .max(1);
+        return time_file(&file, repeat, backend);
+    }
     let path = match args.as_slice() {
         [p] => p.clone(),
         _ => {
@@ -132,6 +146,51 @@ fn run() -> Result<(), String> {
         "not_optimal": not_optimal,
     });
     println!("{summary}");
+    Ok(())
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn time_file(path: &str, repeat: usize, backend: BackendKind) -> Result<(), String> {
+    let p = Problem::from_json_file(path).map_err(|e| e.to_string())?;
+    let settings = Settings {
+        backend,
+        ..Settings::default()
+    };
+    let mut solver = Solver::new(settings).map_err(|e| e.to_string())?;
+    let mut solution = Solution::default();
+    solver
+        .solve(p.as_ref(), &mut solution)
+        .map_err(|e| e.to_string())?;
+    let mut cold = Vec::with_capacity(repeat);
+    for _ in 0..repeat {
+        solver.forget_warm_start();
+        let t0 = Instant::now();
+        let r = solver.solve(p.as_ref(), &mut solution);
+        cold.push(t0.elapsed().as_secs_f64() * 1e6);
+        r.map_err(|e| e.to_string())?;
+    }
+    let mut warm = Vec::with_capacity(repeat);
+    for _ in 0..repeat {
+        let t0 = Instant::now();
+        let r = solver.solve(p.as_ref(), &mut solution);
+        warm.push(t0.elapsed().as_secs_f64() * 1e6);
+        r.map_err(|e| e.to_string())?;
+    }
+    let x: Vec<f64> = solution.x.iter().copied().collect();
+    let out = serde_json::json!({
+        "file": path,
+        "status": status_name(solution.status),
+        "x": x,
+        "iterations": solution.iterations,
+        "us_cold": median(cold),
+        "us_warm": median(warm),
+        "repeat": repeat,
+    });
+    println!("{out}");
     Ok(())
 }
 
