@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Parser;
+use nmr_control_optimizer::BackendKind;
 use osa_vf_example::report::{self, Summary};
 use osa_vf_example::scenario::BUILTIN;
 use osa_vf_example::sim::run_scenario_with_progress;
@@ -31,6 +32,9 @@ struct Cli {
     /// Print the summaries as JSON on stdout instead of the table.
     #[arg(long)]
     json: bool,
+    /// The solver backend: active-set (the native solver, default) or clarabel.
+    #[arg(long, value_parser = ["active-set", "clarabel", "auto"])]
+    backend: Option<String>,
     /// No progress line on stderr.
     #[arg(long, short)]
     quiet: bool,
@@ -51,7 +55,15 @@ fn run(cli: &Cli) -> Result<bool, osa_vf_example::Error> {
         path: cli.out.clone(),
         source,
     })?;
-    let options = RunOptions { cycles: cli.cycles };
+    let backend = cli.backend.as_deref().map(|b| match b {
+        "clarabel" => BackendKind::Clarabel,
+        "auto" => BackendKind::Auto,
+        _ => BackendKind::ActiveSet,
+    });
+    let options = RunOptions {
+        cycles: cli.cycles,
+        backend,
+    };
     let mut summaries = Vec::new();
     let mut all_ok = true;
     for (i, s) in scenarios.iter().enumerate() {

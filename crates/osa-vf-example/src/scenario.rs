@@ -275,6 +275,9 @@ fn arm() -> String {
 fn one() -> f64 {
     1.0
 }
+fn eight() -> usize {
+    8
+}
 
 /// `follow`: minimise w |J_p dq - gain (p_target - p)| (3 rows), optionally capped per cycle.
 #[derive(Debug, Clone, Deserialize)]
@@ -443,6 +446,9 @@ pub struct CylinderParams {
     /// Inside (default) or outside.
     #[serde(default)]
     pub outside: bool,
+    /// Faces of the inscribed polygon that approximates the tube from inside (>= 3, default 8).
+    #[serde(default = "eight")]
+    pub sides: usize,
     /// Margin (m).
     #[serde(default)]
     pub margin: f64,

@@ -12,6 +12,7 @@
 use std::time::Instant;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nmr_control_optimizer::{BackendKind, Settings};
 use saw_controllers::{
     Controller, CycleStatus, JointState, JointStateId, Kinematics, KinematicsId, Mode, SensorId,
     SensorValue, State,
@@ -27,6 +28,8 @@ use crate::scenario::{ModeSpec, Scenario};
 pub struct RunOptions {
     /// Cycles to run (default: the scenario's).
     pub cycles: Option<usize>,
+    /// The solver backend (default: the optimizer's default, the native active-set solver).
+    pub backend: Option<BackendKind>,
 }
 
 /// One cycle's record (the CSV log's row).
@@ -219,7 +222,11 @@ pub fn run_scenario_with_progress(
     let mut qdot = vec![0.0; n];
     set_q(&mut state, &ids, &robot, &q, &qdot)?;
     let tool_rotation = state.kinematics(ids.tool).frame.rotation;
-    let mut controller = Controller::new(n, mode, state);
+    let mut settings = Settings::default();
+    if let Some(b) = options.backend {
+        settings.backend = b;
+    }
+    let mut controller = Controller::with_settings(n, mode, state, settings)?;
     crate::build::add_fixtures(&mut controller, scenario, &robot)?;
 
     let boundaries = Boundary::of(scenario, &robot);
