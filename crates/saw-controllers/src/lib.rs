@@ -5,18 +5,32 @@
 //! trait and the original's data model, the fail-safe per-cycle controller, and a library of ready fixtures.
 //! A re-creation of JHU's sawControllers / sawConstraintController.
 
+pub mod controller;
 pub mod fixtures;
 pub mod geometry;
 pub mod state;
 pub mod vf;
 
+/// Guides: the documents of `docs/`, compiled with the crate so their examples are tested.
+pub mod guide {
+    #[doc = include_str!("../../../docs/writing-a-fixture.md")]
+    pub mod writing_a_fixture {}
+    #[doc = include_str!("../../../docs/tableau.md")]
+    pub mod tableau {}
+    #[doc = include_str!("../../../docs/cisst-names.md")]
+    pub mod cisst_names {}
+}
+
 mod error;
 
+pub use controller::{
+    Command, Conflict, Controller, CycleStatus, LocalConstraint, Placement, Report,
+};
 pub use error::Error;
 pub use state::{
     JointState, JointStateId, Kinematics, KinematicsId, KinematicsSource, SensorId, SensorValue,
     State,
 };
-pub use vf::{Context, Fixture, Mode};
+pub use vf::{ConstantFixture, Context, Fixture, Mode, Reads, VfData, VfDataPiece};
 
 pub use nmr_control_optimizer::{Block, BlockSize, Rows};

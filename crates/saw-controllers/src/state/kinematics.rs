@@ -59,13 +59,24 @@ impl Kinematics {
         self.frame.translation.vector
     }
 
+    /// True when the frame, the twist and the Jacobian hold only finite numbers.
+    pub fn is_finite(&self) -> bool {
+        let t = &self.frame.translation.vector;
+        let r = self.frame.rotation.coords;
+        t.iter().all(|v| v.is_finite())
+            && r.iter().all(|v| v.is_finite())
+            && self.linear_velocity.iter().all(|v| v.is_finite())
+            && self.angular_velocity.iter().all(|v| v.is_finite())
+            && self.jacobian.iter().all(|v| v.is_finite())
+    }
+
     /// Number of Jacobian columns.
     pub fn num_joints(&self) -> usize {
         self.jacobian.ncols()
     }
 
     /// Makes `self` the offset of `base`: frame = base.frame * offset, twist and Jacobian shifted to the new
-    /// origin (v_p = v + w x r, J_lin' = J_lin - [r]x J_ang with r = R_base * offset.translation). In place.
+    /// origin (v_p = v + w x r, `J_lin' = J_lin - [r]x J_ang` with r = R_base * offset.translation). In place.
     pub fn set_from_base(&mut self, base: &Kinematics, offset: &Isometry3<f64>) {
         self.frame = base.frame * offset;
         let r = base.frame.rotation * offset.translation.vector;
