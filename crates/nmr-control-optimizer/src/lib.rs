@@ -37,3 +37,8 @@ pub use settings::{BackendKind, Settings};
 pub use solution::{Constraint, Solution};
 pub use status::Status;
 pub use tableau::ControlOptimizer;
+
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeDoctests;
