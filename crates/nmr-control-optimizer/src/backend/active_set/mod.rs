@@ -77,10 +77,9 @@ pub struct ActiveSetSolver {
     jm: Vec<f64>,
     /// R_act (n x n, column-major, the leading q x q used).
     ra: Vec<f64>,
-    /// A row-major (ma x n), b, row norms.
+    /// A row-major (ma x n) and b.
     arow: Vec<f64>,
     bvec: Vec<f64>,
-    anorm: Vec<f64>,
     /// E row-major (me x n), f (possibly replaced by a least-squares compromise), row norms.
     erow: Vec<f64>,
     fvec: Vec<f64>,
@@ -163,19 +162,18 @@ impl ActiveSetSolver {
         }
     }
 
-    /// (rhs, row norm) of constraint id.
+    /// The right-hand side of constraint id (n_id . z >= rhs, or = for an equality).
     #[inline]
-    fn rhs_norm(&self, id: usize) -> (f64, f64) {
+    fn rhs(&self, id: usize) -> f64 {
         let (n, ma) = (self.n, self.ma);
         if id < ma {
-            (self.bvec[id], self.anorm[id])
+            self.bvec[id]
         } else if id < ma + n {
-            (self.lo[id - ma], 1.0)
+            self.lo[id - ma]
         } else if id < ma + 2 * n {
-            (-self.hi[id - ma - n], 1.0)
+            -self.hi[id - ma - n]
         } else {
-            let i = id - ma - 2 * n;
-            (self.fvec[i], self.enorm[i])
+            self.fvec[id - ma - 2 * n]
         }
     }
 
@@ -270,7 +268,7 @@ impl ActiveSetSolver {
         let q = self.active.len();
         for j in 0..q {
             let id = self.active[j];
-            let (b, _) = self.rhs_norm(id);
+            let b = self.rhs(id);
             self.rv[j] = b - self.ndot(id, &self.xunc);
         }
         solve_upper_transpose(&self.ra, n, q, &mut self.rv);
@@ -320,7 +318,9 @@ impl ActiveSetSolver {
             }
             let s = dot(&self.arow[i * n..i * n + n], &self.x[..n]) - self.bvec[i];
             if s < 0.0 {
-                let nrm = self.anorm[i];
+                // Row norms only for violated rows (most rows are satisfied).
+                let row = &self.arow[i * n..i * n + n];
+                let nrm = dot(row, row).sqrt();
                 if -s > self.feas_tol * (nrm + self.bvec[i].abs()) {
                     let v = if nrm > 0.0 { -s / nrm } else { -s };
                     if v > worst {
@@ -355,7 +355,8 @@ impl ActiveSetSolver {
     /// The dual active-set iterations from a dual-feasible start (x optimal on the active set, u >= 0).
     fn iterate(&mut self, out: &mut Solution) -> Outcome {
         let n = self.n;
-        let mut refreshed = false;
+        // The caller has just computed x from the factor (solve_eqp_dual_feasible).
+        let mut refreshed = true;
         loop {
             let Some((p, mut sp)) = self.most_violated() else {
                 if refreshed {
@@ -425,7 +426,7 @@ impl ActiveSetSolver {
                 self.u[l] = 0.0;
                 self.drop_from_factor(l);
                 self.iterations += 1;
-                let (b, _) = self.rhs_norm(p);
+                let b = self.rhs(p);
                 sp = self.ndot(p, &self.x) - b;
                 if sp >= 0.0 {
                     break;
@@ -506,7 +507,6 @@ impl ActiveSetSolver {
 
         grow(&mut self.arow, ma * n);
         grow(&mut self.bvec, ma);
-        grow(&mut self.anorm, ma);
         for j in 0..n {
             let col = p.a.col(j);
             for i in 0..ma {
@@ -515,7 +515,6 @@ impl ActiveSetSolver {
         }
         for i in 0..ma {
             self.bvec[i] = p.b[i];
-            self.anorm[i] = norm2(&self.arow[i * n..i * n + n]);
         }
         grow(&mut self.erow, me * n);
         grow(&mut self.fvec, me);
@@ -569,9 +568,7 @@ impl ActiveSetSolver {
     fn reset_factor(&mut self) {
         let n = self.n;
         upper_inverse(&self.re, n, &mut self.jm);
-        for &id in &self.active {
-            self.is_active[id] = false;
-        }
+        self.is_active.fill(false);
         self.active.clear();
         self.u.clear();
         self.q_eq = 0;

@@ -1,0 +1,96 @@
+//! After the first solve at a given size the active-set solver allocates nothing: a counting global allocator
+//! watches repeated solves with slightly changed data.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use faer::{Col, Mat};
+use nmr_control_optimizer::{Problem, Settings, Solution, Solver, Status};
+
+struct Counting;
+
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// A deterministic pseudo-random problem: n variables, rank-deficient when `rank_def`, with inequalities,
+/// equalities and bounds, some of them active at the optimum.
+fn problem(n: usize, rank_def: bool, t: f64) -> Problem {
+    let mut seed = 12345u64;
+    let mut rnd = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    let mc = if rank_def { n - 1 } else { n + 3 };
+    let c = Mat::from_fn(mc, n, |_, _| rnd() * (1.0 + t));
+    let d = Col::from_fn(mc, |_| 3.0 * rnd());
+    let ma = 3 * n;
+    let a = Mat::from_fn(ma, n, |_, _| rnd() + t);
+    let b = Col::from_fn(ma, |_| 0.3 * rnd() - 0.4);
+    let e = Mat::from_fn(2, n, |_, _| rnd());
+    let f = Col::from_fn(2, |_| 0.1 * rnd());
+    Problem::new(c, d)
+        .with_inequalities(a, b)
+        .with_equalities(e, f)
+        .with_bounds(Col::full(n, -0.7), Col::full(n, 0.7))
+}
+
+#[test]
+fn repeated_solves_do_not_allocate() {
+    for (n, rank_def, warm) in [
+        (7, false, true),
+        (7, true, true),
+        (13, false, false),
+        (26, true, false),
+    ] {
+        let problems: Vec<Problem> = (0..20)
+            .map(|k| problem(n, rank_def, k as f64 * 1e-3))
+            .collect();
+        let settings = Settings {
+            warm_start: warm,
+            ..Settings::default()
+        };
+        let mut solver = Solver::new(settings).unwrap();
+        let mut sol = Solution::default();
+        solver.solve(problems[0].as_ref(), &mut sol).unwrap();
+        let before = ALLOCS.load(Ordering::SeqCst);
+        let mut optimal = 0;
+        for p in &problems {
+            solver.solve(p.as_ref(), &mut sol).unwrap();
+            optimal += usize::from(sol.status == Status::Optimal);
+        }
+        let after = ALLOCS.load(Ordering::SeqCst);
+        assert_eq!(
+            after - before,
+            0,
+            "n={n} rank_def={rank_def}: {} allocations",
+            after - before
+        );
+        assert_eq!(
+            optimal,
+            problems.len(),
+            "n={n}: the test problems are feasible"
+        );
+        assert!(
+            sol.active_set.len() > 2,
+            "n={n}: some inequalities should be active"
+        );
+    }
+}
