@@ -25,10 +25,19 @@ pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
             continue;
         }
         let scale = 2.0 / vtv;
+        // The reflector's support ends at its last non-zero entry: structured C (block-diagonal two-arm
+        // problems, damping rows) has many exact zeros, and skipping them changes no result.
+        let mut last = col.len();
+        while last > 1 && col[last - 1] == 0.0 {
+            last -= 1;
+        }
+        let v = &col[..last];
         for j in 0..ncols - k - 1 {
-            let cj = &mut tail[j * m + k..j * m + m];
-            let t = scale * dot(col, cj);
-            axpy(-t, col, cj);
+            let cj = &mut tail[j * m + k..j * m + k + last];
+            let t = scale * dot(v, cj);
+            if t != 0.0 {
+                axpy(-t, v, cj);
+            }
         }
         col[0] = beta;
         for v in col[1..].iter_mut() {

@@ -213,18 +213,41 @@ impl ActiveSetSolver {
     }
 
     /// Appends constraint id to the factor (dv = J^T n_id must be filled and independent).
+    ///
+    /// One Householder reflection H on columns q..n of J maps dv[q..] to -+||dv[q..]|| e_q (J <- J H), which
+    /// keeps J J^T = H^{-1} and costs about two thirds of the equivalent sequence of plane rotations.
     fn add_to_factor(&mut self, id: usize) {
         let n = self.n;
         let q = self.active.len();
-        for k in (q + 1..n).rev() {
-            let b = self.dv[k];
-            if b == 0.0 {
-                continue;
+        if q + 1 < n {
+            let alpha = norm2(&self.dv[q..n]);
+            if alpha > 0.0 {
+                let beta = if self.dv[q] >= 0.0 { -alpha } else { alpha };
+                // v = dv[q..] - beta e_0, stored in dv[q..]
+                self.dv[q] -= beta;
+                let vtv = dot(&self.dv[q..n], &self.dv[q..n]);
+                if vtv > 0.0 {
+                    // w = J2 v
+                    self.zv[..n].fill(0.0);
+                    for k in q..n {
+                        let vk = self.dv[k];
+                        if vk != 0.0 {
+                            axpy(vk, &self.jm[k * n..k * n + n], &mut self.zv[..n]);
+                        }
+                    }
+                    let sc = 2.0 / vtv;
+                    for k in q..n {
+                        let f = -sc * self.dv[k];
+                        if f != 0.0 {
+                            axpy(f, &self.zv[..n], &mut self.jm[k * n..k * n + n]);
+                        }
+                    }
+                }
+                self.dv[q] = beta;
+                for k in q + 1..n {
+                    self.dv[k] = 0.0;
+                }
             }
-            let (c, s, h) = givens(self.dv[k - 1], b);
-            self.dv[k - 1] = h;
-            self.dv[k] = 0.0;
-            rotate_columns(&mut self.jm, n, k - 1, k, c, s);
         }
         self.ra[q * n..q * n + q + 1].copy_from_slice(&self.dv[..q + 1]);
         self.active.push(id);
