@@ -524,8 +524,8 @@ impl ActiveSetSolver {
         if rank_def {
             add_tikhonov(&mut self.re, n, eps, &mut self.tmp);
         }
+        // J = R_e^{-1} is formed by reset_factor at the start of each run.
         grow(&mut self.jm, n * n);
-        upper_inverse(&self.re, n, &mut self.jm);
         grow(&mut self.ra, n * n);
 
         grow(&mut self.arow, ma * n);
