@@ -29,6 +29,9 @@
 //! least-squares compromise f' = E z*, z* minimising ||E z - f|| (as LSEI's MODE 1), and the rest of the problem is
 //! solved on E z = f'.
 //!
+//! Tolerances: `feasibility_tolerance` is the violation test above; `rank_tolerance` is both the rank test of R
+//! and the dependence test of a new normal (||(J^T n)_{q..n}|| <= rank_tolerance ||J^T n||).
+//!
 //! The solver allocates only when a problem's size grows beyond every previous one.
 
 mod factor;
