@@ -570,7 +570,10 @@ impl ActiveSetSolver {
         let n = self.n;
         upper_inverse(&self.re, n, &mut self.jm);
         for &id in &self.active {
-            self.is_active[id] = false;
+            // The active set may hold ids of the previous, larger problem (the sizes changed).
+            if let Some(a) = self.is_active.get_mut(id) {
+                *a = false;
+            }
         }
         self.active.clear();
         self.u.clear();
