@@ -5,45 +5,24 @@ mod common;
 
 use common::{ArmState, Q_HOME};
 use nalgebra::{DMatrix, DVector};
-use nmr_control_optimizer::{BackendKind, Block, BlockSize, ControlOptimizer, Settings, Status};
+use nmr_control_optimizer::{BackendKind, Block, BlockSize, Settings, Status};
 use saw_controllers::{
     ConstantFixture, Context, Controller, CycleStatus, Error, Fixture, KinematicsId,
     LocalConstraint, Mode, Reads, State, VfData, VfDataPiece,
 };
 
-/// The settings of a backend that solves: the default (native active-set) one if it is built in, else
-/// Clarabel. `None` when neither is (the backends are written on other branches): the tests that need a
-/// solve then check only the safe stop.
-fn solving_settings() -> Option<Settings> {
-    [BackendKind::ActiveSet, BackendKind::Clarabel]
-        .into_iter()
-        .map(|backend| Settings {
-            backend,
-            ..Settings::default()
-        })
-        .find(|settings| {
-            let mut o = ControlOptimizer::with_settings(1, settings.clone()).unwrap();
-            o.reset_indices();
-            o.reserve_space(BlockSize::objective(1));
-            o.allocate();
-            o.reset_indices();
-            let mut b = o.block(BlockSize::objective(1)).unwrap();
-            b.objective.x[(0, 0)] = 1.0;
-            b.objective.rhs[0] = 1.0;
-            o.solve().is_ok()
-        })
-}
-
-fn solver_ready() -> bool {
-    solving_settings().is_some()
-}
-
-/// A controller with a solving backend when there is one.
+/// A controller on the default (native active-set) backend.
 fn make(n: usize, mode: Mode, state: State) -> Controller {
-    match solving_settings() {
-        Some(s) => Controller::with_settings(n, mode, state, s).unwrap(),
-        None => Controller::new(n, mode, state),
-    }
+    Controller::new(n, mode, state)
+}
+
+/// A controller on the Clarabel backend, for cross-checks.
+fn make_clarabel(n: usize, mode: Mode, state: State) -> Controller {
+    let settings = Settings {
+        backend: BackendKind::Clarabel,
+        ..Settings::default()
+    };
+    Controller::with_settings(n, mode, state, settings).unwrap()
 }
 
 fn row(c: &[f64]) -> DMatrix<f64> {
@@ -240,40 +219,29 @@ fn slack_ranges_follow_insertion_order_among_active_fixtures() {
 
 #[test]
 fn changes_take_effect_on_the_next_cycle_not_the_current() {
-    let ready = solver_ready();
     let mut c = make(1, Mode::JointIncrement, State::new());
     c.add("go", track("go", &[1.0])).unwrap();
     c.add("stop", at_least("stop", &[-1.0], -0.25)).unwrap(); // x <= 0.25
     c.step(0.01);
     assert_eq!(c.optimizer().inequality_rows(), 1);
-    if ready {
-        assert!(c.command().outcome().is_ok());
-        assert!((c.command().x()[0] - 0.25).abs() < 1e-9);
-    }
+    assert!(c.command().outcome().is_ok());
+    assert!((c.command().x()[0] - 0.25).abs() < 1e-9);
     // Deactivating changes nothing in the last cycle's command or tableau...
     c.deactivate("stop").unwrap();
     assert!(!c.is_active("stop"));
     assert_eq!(c.optimizer().inequality_rows(), 1);
-    if ready {
-        assert!((c.command().x()[0] - 0.25).abs() < 1e-9);
-    }
+    assert!((c.command().x()[0] - 0.25).abs() < 1e-9);
     // ... until the next step.
     c.step(0.01);
     assert_eq!(c.optimizer().inequality_rows(), 0);
     assert!(c.placement("stop").is_none());
-    if ready {
-        assert!((c.command().x()[0] - 1.0).abs() < 1e-9);
-    }
+    assert!((c.command().x()[0] - 1.0).abs() < 1e-9);
     c.activate("stop").unwrap();
     c.replace("go", track("go", &[-1.0])).unwrap();
-    if ready {
-        assert!((c.command().x()[0] - 1.0).abs() < 1e-9);
-    }
+    assert!((c.command().x()[0] - 1.0).abs() < 1e-9);
     c.step(0.01);
     assert_eq!(c.optimizer().inequality_rows(), 1);
-    if ready {
-        assert!((c.command().x()[0] + 1.0).abs() < 1e-9);
-    }
+    assert!((c.command().x()[0] + 1.0).abs() < 1e-9);
 }
 
 #[test]
@@ -287,10 +255,6 @@ fn conflicting_fixtures_are_named_and_the_command_is_no_motion() {
         .unwrap(); // -x0 >= 0
     let cmd = c.step(0.01);
     assert_no_motion(cmd);
-    if !solver_ready() {
-        assert!(matches!(cmd.outcome(), CycleStatus::OptimizerMisuse(_)));
-        return;
-    }
     assert!(matches!(
         cmd.outcome(),
         CycleStatus::SolverFailed(Status::ContradictoryInequalities)
@@ -326,9 +290,6 @@ fn conflicting_fixtures_are_named_and_the_command_is_no_motion() {
 
 #[test]
 fn a_slack_limit_in_a_conflict_is_mapped_to_its_fixture() {
-    if !solver_ready() {
-        return;
-    }
     let mut c = make(1, Mode::JointIncrement, State::new());
     // x + s >= 1 with s <= 0.5, and x <= 0: contradictory (the slack cannot cover the gap of 1).
     c.add("soft", soft_at_least("soft", &[1.0], 1.0, 1.0, 0.5))
@@ -492,24 +453,26 @@ fn an_invalid_period_is_a_safe_stop() {
 }
 
 #[test]
-fn without_a_solver_the_command_is_a_safe_stop_saying_misuse() {
-    if solver_ready() {
-        return;
-    }
-    let mut c = make(1, Mode::JointVelocity, State::new());
-    c.add("go", track("go", &[1.0])).unwrap();
+fn optimizer_misuse_is_a_safe_stop() {
+    let mut c = make(2, Mode::JointVelocity, State::new());
+    c.add("go", track("go", &[1.0, 1.0])).unwrap();
+    assert!(c.step(0.01).outcome().is_ok());
+    // Loading a problem of another size into the controller's optimizer is misuse.
+    let p = nmr_control_optimizer::Problem::new(faer::Mat::identity(3, 3), faer::Col::zeros(3));
+    c.optimizer_mut().load_problem(&p).unwrap();
     let cmd = c.step(0.01);
     assert_no_motion(cmd);
-    assert!(matches!(cmd.outcome(), CycleStatus::OptimizerMisuse(_)));
+    assert!(
+        matches!(cmd.outcome(), CycleStatus::OptimizerMisuse(_)),
+        "{}",
+        cmd.outcome()
+    );
     assert!(cmd.status().is_none());
 }
 
 /// Same geometry in both modes: the velocity is the increment over dt.
 #[test]
 fn joint_velocity_mode_gives_the_increment_over_dt() {
-    if !solver_ready() {
-        return;
-    }
     let dt = 0.004;
     let run = |mode: Mode| {
         let arm = ArmState::new(&Q_HOME);
@@ -560,9 +523,7 @@ fn get_mut_changes_a_fixture_between_cycles() {
         .unwrap();
     c.step(0.01);
     assert_eq!(c.optimizer().objective_vector()[0], -2.0);
-    if solver_ready() {
-        assert!((c.command().x()[0] + 2.0).abs() < 1e-9);
-    }
+    assert!((c.command().x()[0] + 2.0).abs() < 1e-9);
 }
 
 #[test]
@@ -652,9 +613,6 @@ fn offsets_are_recomputed_by_the_step() {
 
 #[test]
 fn contradictory_equalities_name_both_fixtures() {
-    if !solver_ready() {
-        return;
-    }
     let eq = |name: &str, v: f64| {
         ConstantFixture::new(
             VfData::new(name).with_piece(
@@ -684,4 +642,34 @@ fn contradictory_equalities_name_both_fixtures() {
         "{names:?}"
     );
     assert!(!names.contains(&"track"));
+}
+
+/// The conflict report and the mode relation do not depend on the backend: the same through Clarabel.
+#[test]
+fn clarabel_backend_gives_the_same_reports_and_commands() {
+    let mut c = make_clarabel(2, Mode::JointIncrement, State::new());
+    c.add("track", track("track", &[0.3, 0.4])).unwrap();
+    c.add("at least one", at_least("at least one", &[1.0, 0.0], 1.0))
+        .unwrap();
+    c.add("at most zero", at_least("at most zero", &[-1.0, 0.0], 0.0))
+        .unwrap();
+    let cmd = c.step(0.01);
+    assert_no_motion(cmd);
+    let mut names: Vec<&str> = cmd.report().fixtures().collect();
+    names.sort();
+    assert_eq!(names, ["at least one", "at most zero"]);
+    c.deactivate("at most zero").unwrap();
+    let x_clarabel = c.step(0.01).x().to_vec();
+    let mut n = make(2, Mode::JointIncrement, State::new());
+    n.add("track", track("track", &[0.3, 0.4])).unwrap();
+    n.add("at least one", at_least("at least one", &[1.0, 0.0], 1.0))
+        .unwrap();
+    let x_native = n.step(0.01).x().to_vec();
+    for j in 0..2 {
+        assert!(
+            (x_clarabel[j] - x_native[j]).abs() < 1e-7,
+            "{x_clarabel:?} vs {x_native:?}"
+        );
+    }
+    assert!((x_native[0] - 1.0).abs() < 1e-9 && (x_native[1] - 0.4).abs() < 1e-9);
 }

@@ -222,8 +222,8 @@ fn a_steady_cycle_with_six_fixtures_allocates_nothing_even_when_toggling() {
         }
     });
     assert_eq!(n, 0, "{n} allocations in 1000 cycles");
-    // The cycles did run: with a solver built in they all succeed, without one they all stop at the solve.
-    assert!(stops == 0 || stops == 1000, "{stops} safe stops");
+    // The cycles did run to an optimum.
+    assert_eq!(stops, 0, "{stops} safe stops");
 }
 
 #[test]
@@ -246,12 +246,15 @@ fn a_conflict_report_allocates_nothing() {
     for _ in 0..5 {
         c.step(0.01);
     }
+    let mut names: Vec<&str> = c.command().report().fixtures().collect();
+    names.sort();
+    assert_eq!(names, ["down", "up"]);
     let n = allocations_in(|| {
         for _ in 0..100 {
             let cmd = c.step(0.01);
             assert!(cmd.is_safe_stop());
             // Reading the report's names does not allocate either.
-            let _ = cmd.report().fixtures().count();
+            assert_eq!(cmd.report().fixtures().count(), 2);
         }
     });
     assert_eq!(n, 0, "{n} allocations in 100 failing cycles");
@@ -319,7 +322,7 @@ fn a_steady_cycle_with_six_library_fixtures_allocates_nothing_even_when_toggling
     .unwrap();
     c.add(
         "floor",
-        Plane::new("tool", Vector3::z(), Vector3::new(0.0, 0.0, p.z - 0.02))
+        Plane::new("tool", Vector3::z(), Vector3::new(0.0, 0.0, p.z - 0.2))
             .unwrap()
             .with_slack(10.0, 0.001)
             .unwrap(),
@@ -374,5 +377,5 @@ fn a_steady_cycle_with_six_library_fixtures_allocates_nothing_even_when_toggling
         }
     });
     assert_eq!(n, 0, "{n} allocations in 1000 cycles");
-    assert!(stops == 0 || stops == 1000, "{stops} safe stops");
+    assert_eq!(stops, 0, "{stops} safe stops");
 }

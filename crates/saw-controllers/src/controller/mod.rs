@@ -94,13 +94,18 @@ struct Entry {
 /// controller.add("track", ConstantFixture::new(VfData::new("track").with_piece(track)))?;
 /// controller.add("limit", ConstantFixture::new(VfData::new("limit").with_piece(limit)))?;
 /// let command = controller.step(0.001);
-/// if command.outcome().is_ok() {
-///     // x = (0, 1): the point of x0 + x1 <= 1 nearest (1, 2).
-///     assert!((command.x()[0] - 0.0).abs() < 1e-9 && (command.x()[1] - 1.0).abs() < 1e-9);
-/// } else {
-///     // Without a solver backend built in, the command is the safe stop.
-///     assert!(command.is_safe_stop() && command.x().iter().all(|&v| v == 0.0));
-/// }
+/// assert!(command.outcome().is_ok());
+/// // x = (0, 1): the point of x0 + x1 <= 1 nearest (1, 2).
+/// assert!((command.x()[0] - 0.0).abs() < 1e-9 && (command.x()[1] - 1.0).abs() < 1e-9);
+///
+/// // A contradiction: x0 >= 2 on top of x0 + x1 <= 1 and x1 >= 0. No motion, and the report names the
+/// // fixtures whose rows conflict.
+/// let more = VfDataPiece::new().with_inequality(DMatrix::identity(2, 2), DVector::from_vec(vec![2.0, 0.0]))?;
+/// controller.add("more", ConstantFixture::new(VfData::new("more").with_piece(more)))?;
+/// let command = controller.step(0.001);
+/// assert!(command.is_safe_stop() && command.x() == [0.0, 0.0]);
+/// assert!(command.report().names("limit") && command.report().names("more"));
+/// assert!(!command.report().names("track"));
 /// # Ok::<(), saw_controllers::Error>(())
 /// ```
 pub struct Controller {
@@ -478,6 +483,13 @@ fn run_cycle(
     layout: &mut u64,
     dirty: &mut bool,
 ) -> Result<(), CycleStatus> {
+    if optimizer.num_vars() != command.x.len() {
+        return Err(CycleStatus::OptimizerMisuse(
+            nmr_control_optimizer::Error::Protocol(
+                "the optimizer's number of variables changed under the controller",
+            ),
+        ));
+    }
     state.update_offsets();
     // A store whose layout changed: every fixture resolves its names again (set-up work, may allocate).
     if state.layout() != *layout {
