@@ -73,7 +73,8 @@ struct Entry {
 /// [`Mode`]; the slack columns follow, each active fixture owning a contiguous range in insertion order.
 ///
 /// Fail-safe: when anything goes wrong (a fixture's state or rows hold NaN, a fixture returns an error or
-/// panics in `size` or `update_data`, the solver finds a contradiction, the optimizer rejects the tableau),
+/// panics in `size` or `update_data`, the solver finds a contradiction, the optimizer rejects the tableau
+/// or its solver panics),
 /// the command is x = 0 (no motion), its
 /// [`CycleStatus`] says why, and on a contradiction its [`Report`] names the fixtures whose rows conflict
 /// (mapped back from the solver's certificate). The command is never NaN.
@@ -567,10 +568,19 @@ fn run_cycle(
     }
     // Solve.
     let n = optimizer.num_vars();
-    let solution = match optimizer.solve() {
-        Ok(s) => s,
-        Err(err) => return Err(CycleStatus::OptimizerMisuse(err)),
-    };
+    // A panic inside the solver (a bug) must not take the robot down with it: stop safely and start the
+    // next solve cold.
+    match catch_unwind(AssertUnwindSafe(|| optimizer.solve().map(|_| ()))) {
+        Ok(Ok(())) => {}
+        Ok(Err(err)) => return Err(CycleStatus::OptimizerMisuse(err)),
+        Err(_) => {
+            *dirty = true;
+            return Err(CycleStatus::OptimizerMisuse(
+                nmr_control_optimizer::Error::Protocol("the solver panicked"),
+            ));
+        }
+    }
+    let solution = optimizer.solution();
     command.iterations = solution.iterations;
     if !solution.status.is_optimal() {
         for c in &solution.conflicting {
