@@ -9,6 +9,12 @@
 //! | `cylinder` | [`fixtures::cylinder::Cylinder`] (inside: inscribed polygon of `sides` faces) |
 //! | `joint_limits` | [`fixtures::joint_limits::JointLimits`] (URDF limits by default) |
 //! | `joint_velocity_limits` | [`fixtures::joint_velocity_limits::JointVelocityLimits`] (URDF limits by default) |
+//! | `follow` | [`fixtures::follow::Follow`] (position rows, to the kinematics `target`) |
+//! | `damping` | [`fixtures::damping::Damping`] |
+//! | `joint_position` | [`fixtures::joint_position::JointPosition`] (the initial posture by default) |
+//! | `stay_on_axis` | [`fixtures::stay_on_axis::StayOnAxis`] |
+//! | `sensor_compliance` | [`fixtures::sensor_compliance::SensorCompliance`] (linear rows) |
+//! | `rcm` | [`fixtures::rcm::Rcm`] (inscribed polygon of `sides` faces) |
 
 use nalgebra::Vector3;
 use saw_controllers::Controller;
@@ -118,6 +124,84 @@ fn add_one(
                 .collect();
             let f =
                 fixtures::joint_velocity_limits::JointVelocityLimits::new(&p.joint_state, &v_max)?;
+            controller.add(name, f)?;
+        }
+        ConstraintKind::Follow(p) => {
+            let mut f = fixtures::follow::Follow::to_kinematics(
+                &p.kinematics,
+                &p.target,
+                fixtures::follow::CartesianRows::Linear,
+            )
+            .with_gain(p.gain)?
+            .with_weight(p.weight)?;
+            if let Some(m) = p.max_step {
+                f = f.with_max_step(m, f64::INFINITY)?;
+            }
+            controller.add(name, f)?;
+        }
+        ConstraintKind::Damping(p) => {
+            controller.add(
+                name,
+                fixtures::damping::Damping::new(robot.dof(), p.weight)?,
+            )?;
+        }
+        ConstraintKind::JointPosition(p) => {
+            let target = p
+                .target
+                .clone()
+                .unwrap_or_else(|| scenario.initial_q.clone());
+            let f = fixtures::joint_position::JointPosition::new(&p.joint_state, &target)?
+                .with_weight(p.weight)?
+                .with_gain(p.gain)?;
+            controller.add(name, f)?;
+        }
+        ConstraintKind::StayOnAxis(p) => {
+            let f = fixtures::stay_on_axis::StayOnAxis::new(&p.kinematics, v(p.point), v(p.axis))?
+                .with_weight(p.weight)?;
+            controller.add(name, f)?;
+        }
+        ConstraintKind::SensorCompliance(p) => {
+            let rows = fixtures::follow::CartesianRows::Linear;
+            let mut f = match (p.direction, p.gain) {
+                (Some(a), _) => fixtures::sensor_compliance::SensorCompliance::new(
+                    &p.kinematics,
+                    &p.sensor,
+                    rows,
+                    &[0.0; 3],
+                )?
+                .with_guidance(
+                    v(a),
+                    p.gain_along.unwrap_or(0.0),
+                    p.gain_across.unwrap_or(0.0),
+                )?,
+                (None, Some(g)) => fixtures::sensor_compliance::SensorCompliance::new(
+                    &p.kinematics,
+                    &p.sensor,
+                    rows,
+                    &[g; 3],
+                )?,
+                (None, None) => {
+                    return Err(Error::Scenario {
+                        scenario: scenario.name.clone(),
+                        fixture: Some(c.name.clone()),
+                        field: Some("gain".into()),
+                        message: "give `gain`, or `direction` with `gain_along` and `gain_across`"
+                            .into(),
+                    });
+                }
+            };
+            f = f.with_weight(p.weight)?;
+            controller.add(name, f)?;
+        }
+        ConstraintKind::Rcm(p) => {
+            let f = fixtures::rcm::Rcm::new(
+                &p.kinematics,
+                v(p.shaft_axis),
+                v(p.point),
+                p.sides,
+                p.tolerance,
+            )?
+            .with_gain(p.gain)?;
             controller.add(name, f)?;
         }
         other => {

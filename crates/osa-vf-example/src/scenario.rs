@@ -275,6 +275,9 @@ fn arm() -> String {
 fn one() -> f64 {
     1.0
 }
+fn z_axis() -> [f64; 3] {
+    [0.0, 0.0, 1.0]
+}
 fn eight() -> usize {
     8
 }
@@ -344,8 +347,8 @@ pub struct StayOnAxisParams {
     pub weight: f64,
 }
 
-/// `sensor_compliance`: minimise w |J_p dq - K f| with K = k_along a a^T + k_across (I - a a^T) (m/N per
-/// cycle), or K = gain I without `direction`.
+/// `sensor_compliance`: minimise w |J_p dq - K f dt| with the admittance K = k_along a a^T +
+/// k_across (I - a a^T) ((m/s)/N), or K = gain I without `direction`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorComplianceParams {
@@ -355,7 +358,7 @@ pub struct SensorComplianceParams {
     /// The force sensor (default "force").
     #[serde(default = "force")]
     pub sensor: String,
-    /// Isotropic gain (m/N per cycle), when no direction is given.
+    /// Isotropic admittance ((m/s)/N), when no direction is given.
     #[serde(default)]
     pub gain: Option<f64>,
     /// Guidance direction of the anisotropic gain.
@@ -491,6 +494,12 @@ pub struct RcmParams {
     pub point: [f64; 3],
     /// Tolerance (m).
     pub tolerance: f64,
+    /// Faces of the inscribed polygon (>= 3, default 8).
+    #[serde(default = "eight")]
+    pub sides: usize,
+    /// The shaft axis in the tool frame (default z).
+    #[serde(default = "z_axis")]
+    pub shaft_axis: [f64; 3],
     /// Damper gain in (0, 1].
     #[serde(default = "one")]
     pub gain: f64,
