@@ -14,6 +14,7 @@
 //! | `joint_position` | [`fixtures::joint_position::JointPosition`] (the initial posture by default) |
 //! | `stay_on_axis` | [`fixtures::stay_on_axis::StayOnAxis`] |
 //! | `sensor_compliance` | [`fixtures::sensor_compliance::SensorCompliance`] (linear rows) |
+//! | `mesh` | [`fixtures::mesh::MeshForbiddenRegion::cuboid`] (faces within `bounding_distance`) |
 //! | `rcm` | [`fixtures::rcm::Rcm`] (inscribed polygon of `sides` faces) |
 
 use nalgebra::Vector3;
@@ -204,16 +205,16 @@ fn add_one(
             .with_gain(p.gain)?;
             controller.add(name, f)?;
         }
-        other => {
-            return Err(Error::Scenario {
-                scenario: scenario.name.clone(),
-                fixture: Some(c.name.clone()),
-                field: Some("type".into()),
-                message: format!(
-                    "the fixture library has no {:?} fixture yet in this build",
-                    other.type_name()
-                ),
-            });
+        ConstraintKind::Mesh(p) => {
+            let f = fixtures::mesh::MeshForbiddenRegion::cuboid(
+                &p.kinematics,
+                v(p.center),
+                v(p.half_extents),
+                p.bounding_distance,
+            )?
+            .with_margin(p.margin)?
+            .with_gain(p.gain)?;
+            controller.add(name, f)?;
         }
     }
     Ok(())

@@ -278,6 +278,9 @@ fn one() -> f64 {
 fn z_axis() -> [f64; 3] {
     [0.0, 0.0, 1.0]
 }
+fn five_cm() -> f64 {
+    0.05
+}
 fn eight() -> usize {
     8
 }
@@ -474,6 +477,9 @@ pub struct MeshParams {
     pub center: [f64; 3],
     /// The box's half extents.
     pub half_extents: [f64; 3],
+    /// Faces nearer than this (m) write rows (default 0.05).
+    #[serde(default = "five_cm")]
+    pub bounding_distance: f64,
     /// Margin (m).
     #[serde(default)]
     pub margin: f64,
