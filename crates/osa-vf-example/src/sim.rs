@@ -302,20 +302,23 @@ pub fn run_scenario_with_progress(
         }
         if !command.outcome().is_ok() {
             result.failed_cycles += 1;
-            let mut names: Vec<String> = command.report().fixtures().map(str::to_string).collect();
-            if let Some(f) = command.outcome().failed_fixture() {
-                names.push(f.to_string());
-            }
-            for name in &names {
-                if !result.named_fixtures.contains(name) {
-                    result.named_fixtures.push(name.clone());
+            // Allocates only for a name not seen before and for the first few failures.
+            let failed = command.outcome().failed_fixture();
+            for name in command.report().fixtures().chain(failed) {
+                if !result.named_fixtures.iter().any(|n| n == name) {
+                    result.named_fixtures.push(name.to_string());
                 }
             }
             if result.failures.len() < 5 {
                 result.failures.push(Failure {
                     cycle: k,
                     why: command.outcome().to_string(),
-                    fixtures: names,
+                    fixtures: command
+                        .report()
+                        .fixtures()
+                        .chain(failed)
+                        .map(str::to_string)
+                        .collect(),
                     command: command.x().to_vec(),
                 });
             }
