@@ -1,6 +1,5 @@
 //! The guidance fixtures do not allocate in `size` / `update_data` after set-up: a counting global
 //! allocator (per thread) around the filling passes of many cycles, with the state moving between cycles.
-#[allow(clippy::assign_op_pattern)] // in the shared test arm (not ours)
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};

@@ -1,6 +1,5 @@
 //! StayOnAxis and FixOrientation: rows against finite differences on the arm (with a tool-point offset),
 //! closed loops onto the axis / to the orientation, the upstream bugs' absence, and validation.
-#[allow(clippy::assign_op_pattern)] // in the shared test arm (not ours)
 mod common;
 mod guidance_support;
 

@@ -1,6 +1,5 @@
 //! CartesianVelocity and SensorCompliance: rows against finite differences, the tool moving with the
 //! commanded twist / along the force, anisotropic guidance, modes and validation.
-#[allow(clippy::assign_op_pattern)] // in the shared test arm (not ours)
 mod common;
 mod guidance_support;
 

@@ -1,6 +1,5 @@
 //! Follow: rows against finite differences of the arm's forward kinematics, convergence to reachable targets,
 //! the step cap, the modes, and parameter validation.
-#[allow(clippy::assign_op_pattern)] // in the shared test arm (not ours)
 mod common;
 mod guidance_support;
 

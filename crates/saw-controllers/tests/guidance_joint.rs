@@ -1,5 +1,4 @@
 //! JointPosition, JointVelocity and Damping: exact rows, closed loops, modes, selections and validation.
-#[allow(clippy::assign_op_pattern)] // in the shared test arm (not ours)
 mod common;
 mod guidance_support;
 
