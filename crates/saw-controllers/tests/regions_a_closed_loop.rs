@@ -8,7 +8,7 @@ mod regions_a_support;
 use common::{ArmState, Q_HOME, arm_kinematics};
 use nalgebra::{Isometry3, Point3, Vector3};
 use nmr_control_optimizer::ControlOptimizer;
-use regions_a_support::{TrackJoints, TrackPoint, cycle, reference_solve};
+use regions_a_support::{TrackJoints, TrackPoint, cycle, reference_solve, tolerance};
 use saw_controllers::fixtures::cartesian_limits::CartesianLimits;
 use saw_controllers::fixtures::joint_acceleration_limits::JointAccelerationLimits;
 use saw_controllers::fixtures::joint_limits::JointLimits;
@@ -608,18 +608,19 @@ fn velocity_mode_moves_like_increment_mode() {
         let z_vel = cycle(&mut opt_vel, &mut fx, &ctx);
         let st = sim.step(&mut fx);
         for j in 0..7 {
-            // The reference (interior-point) solver is accurate to ~1e-7 here.
+            // Exact with the native solver; an interior-point solver is accurate to ~1e-7 here.
             assert!(
-                (st.dq[j] - z_vel[j] * DT).abs() < 1e-6,
+                (st.dq[j] - z_vel[j] * DT).abs() < tolerance(1e-10, 1e-6),
                 "{} vs {}",
                 st.dq[j],
                 z_vel[j] * DT
             );
             moved = moved.max(st.dq[j].abs());
         }
-        // An inactive slack is only determined to the reference solver's accuracy (its cost term is ~1e-12).
+        // With an interior-point solver an inactive slack is only determined to ~1e-6 (its cost term is
+        // ~1e-12).
         assert!(
-            (st.z[7] - z_vel[7]).abs() < 1e-5,
+            (st.z[7] - z_vel[7]).abs() < tolerance(1e-10, 1e-5),
             "slack {} vs {}",
             st.z[7],
             z_vel[7]

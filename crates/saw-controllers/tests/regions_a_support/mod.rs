@@ -7,6 +7,8 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use nalgebra::Vector3;
 use nmr_control_optimizer::{BackendKind, ControlOptimizer, Error as OptError, Settings};
 use saw_controllers::geometry::set_linear_row;
@@ -101,6 +103,19 @@ impl Fixture for TrackJoints {
     }
 }
 
+/// Set when a cycle was solved by an interior-point method (the reference solve or the Clarabel backend),
+/// whose answers are accurate to ~1e-7 only; the native active-set solver is exact to rounding.
+static INTERIOR_POINT_USED: AtomicBool = AtomicBool::new(false);
+
+/// `exact` when every solve so far was the native solver's, `interior` otherwise.
+pub fn tolerance(exact: f64, interior: f64) -> f64 {
+    if INTERIOR_POINT_USED.load(Ordering::Relaxed) {
+        interior
+    } else {
+        exact
+    }
+}
+
 /// Fills the tableau from `fixtures` (one protocol cycle) and solves it. Returns z = [x; s].
 ///
 /// The project's default (native active-set) backend is used. While it is still being written on its
@@ -121,6 +136,7 @@ pub fn cycle(
             ..Settings::default()
         };
         opt.solver_mut().set_settings(settings).unwrap();
+        INTERIOR_POINT_USED.store(true, Ordering::Relaxed);
     }
     match opt.solve() {
         Ok(sol) => {
@@ -133,7 +149,10 @@ pub fn cycle(
             );
             sol.x.iter().copied().collect()
         }
-        Err(OptError::Protocol(msg)) if msg.contains("not built") => reference_solve(opt),
+        Err(OptError::Protocol(msg)) if msg.contains("not built") => {
+            INTERIOR_POINT_USED.store(true, Ordering::Relaxed);
+            reference_solve(opt)
+        }
         Err(e) => panic!("solve failed: {e}"),
     }
 }
