@@ -58,8 +58,8 @@
 //!   times the scale of the data; otherwise [`Status::IterationLimit`] with the last iterate.
 //! - `PrimalInfeasible`, `AlmostPrimalInfeasible` -> [`Status::ContradictoryInequalities`] (x zero);
 //!   `conflicting` holds the rows whose certificate dual is clearly positive (see `certificate`).
-//!   When such a point violates the constraints, the strongly convex feasibility problem min ||z||^2 is
-//!   solved as well, and its infeasibility certificate, if it finds one, makes the status a contradiction
+//!   When such a point (or even a `Solved` one) violates the constraints by more than 1e-7, the strongly
+//!   convex feasibility problem min ||z||^2 is solved as well, and its infeasibility certificate, if it finds one, makes the status a contradiction
 //!   (Clarabel can miss an infeasibility when C is singular).
 //! - everything else (`DualInfeasible` cannot happen since the objective is bounded below) ->
 //!   [`Status::IterationLimit`] with x zero.
@@ -789,8 +789,15 @@ impl ClarabelSolver {
                     .map(Constraint::Equality),
             );
         }
-        if first.status != SolverStatus::Solved && !polished {
-            let viol = p.max_violation(out.x.as_ref());
+        // Clarabel's tolerances are relative to the size of its iterate: with a singular C on an infeasible
+        // problem it has been seen to report Solved at x ~ 1e9 with violations of 0.3. So a point that
+        // violates the constraints is never taken as optimal, whatever the status.
+        let pf = ProblemRef {
+            f: faer::ColRef::from_slice(&f_used),
+            ..p
+        };
+        let viol = pf.max_violation(out.x.as_ref());
+        if !polished && (first.status != SolverStatus::Solved || viol > ALMOST_TOLERANCE) {
             let (stat, scale) = stationarity(p, out);
             if first.status != SolverStatus::AlmostSolved
                 || eq_conflict
