@@ -173,6 +173,7 @@ fn time_file(path: &str, repeat: usize, backend: BackendKind) -> Result<(), Stri
         cold.push(t0.elapsed().as_secs_f64() * 1e6);
         r.map_err(|e| e.to_string())?;
     }
+    let cold_iterations = solution.iterations;
     let mut warm = Vec::with_capacity(repeat);
     for _ in 0..repeat {
         let t0 = Instant::now();
@@ -185,7 +186,8 @@ fn time_file(path: &str, repeat: usize, backend: BackendKind) -> Result<(), Stri
         "file": path,
         "status": status_name(solution.status),
         "x": x,
-        "iterations": solution.iterations,
+        "iterations": cold_iterations,
+        "iterations_warm": solution.iterations,
         "us_cold": median(cold),
         "us_warm": median(warm),
         "repeat": repeat,
