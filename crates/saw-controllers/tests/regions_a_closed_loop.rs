@@ -8,7 +8,7 @@ mod regions_a_support;
 use common::{ArmState, Q_HOME, arm_kinematics};
 use nalgebra::{Isometry3, Point3, Vector3};
 use nmr_control_optimizer::ControlOptimizer;
-use regions_a_support::{TrackJoints, TrackPoint, cycle};
+use regions_a_support::{TrackJoints, TrackPoint, cycle, reference_solve};
 use saw_controllers::fixtures::cartesian_limits::CartesianLimits;
 use saw_controllers::fixtures::joint_acceleration_limits::JointAccelerationLimits;
 use saw_controllers::fixtures::joint_limits::JointLimits;
@@ -143,8 +143,16 @@ fn plane_is_never_crossed() {
     sim.init(&mut fx);
     let (mut min_d, mut e_max) = (f64::INFINITY, 0.0f64);
     let mut last = 0.0;
-    for _ in 0..1000 {
+    for k in 0..1000 {
         let st = sim.step(&mut fx);
+        if k % 100 == 0 {
+            // Cross-check the backend on this cycle's tableau with the independent reference solve (the same
+            // solver while the native backend is not built; a real cross-check once it is).
+            let z_ref = reference_solve(&mut sim.opt);
+            for (a, b) in st.z.iter().zip(&z_ref) {
+                assert!((a - b).abs() < 1e-6, "cycle {k}: {a} vs reference {b}");
+            }
+        }
         // The row holds for the linearised motion.
         let d_before = n.dot(&(st.p_before - (p_start - 0.05 * n)));
         assert!(d_before + n.dot(&st.predicted) >= d_before - gain * (d_before - margin) - 1e-9);
@@ -153,6 +161,9 @@ fn plane_is_never_crossed() {
         min_d = min_d.min(d);
         last = d;
     }
+    eprintln!(
+        "plane: min distance {min_d:.6} (margin {margin}), max |e| {e_max:.2e}, final {last:.6}"
+    );
     assert!(e_max < 1e-3, "second-order error {e_max}");
     assert!(
         min_d >= margin - e_max / gain - 1e-9,
@@ -206,6 +217,9 @@ fn plane_slack_yields_by_at_most_its_limit() {
     assert!(s_cheap > 0.99 * limit);
     // An expensive slack barely yields.
     let (dear, s_dear) = run(1e3);
+    eprintln!(
+        "plane slack: cheap final {cheap:.6} (slack {s_cheap:.2e}), dear final {dear:.6} (slack {s_dear:.2e})"
+    );
     assert!(dear > margin - 0.1 * limit, "expensive: {dear}");
     assert!(s_dear < 0.1 * limit);
 }
@@ -235,6 +249,7 @@ fn polytope_is_never_left() {
         last = probe.depth(&st.p);
         min_depth = min_depth.min(last);
     }
+    eprintln!("polytope: min depth {min_depth:.6} (margin {margin}), max |e| {e_max:.2e}");
     assert!(e_max < 1e-3);
     assert!(
         min_depth >= margin - e_max / gain - 1e-9,
@@ -297,6 +312,9 @@ fn forbidden_ball_is_never_entered() {
         }
         min_c = min_c.min((st.p - c).norm() - radius);
     }
+    eprintln!(
+        "ball: min clearance {min_c:.6} (margin {margin}), max |e| {e_max:.2e}, binding {binding}"
+    );
     assert!(e_max < 1e-3);
     assert!(
         min_c >= margin - e_max / gain - 1e-9,
@@ -336,6 +354,7 @@ fn spherical_workspace_is_never_left() {
         min_c = min_c.min(last);
     }
     // The bound is the worst cycle's (fast tangential motion far from the wall counts too): a few mm here.
+    eprintln!("inside sphere: min clearance {min_c:.6} (margin {margin}), bound {tol:.2e}");
     assert!(tol < 1e-2, "tolerance {tol}");
     assert!(
         min_c >= margin - tol / gain - 1e-9,
@@ -383,6 +402,9 @@ fn cartesian_limits_bound_the_motion_and_the_position() {
         worst = worst.min(st.p.z - lo.z);
         last = st.p;
     }
+    eprintln!(
+        "cartesian: worst box distance {worst:.2e}, fastest {fastest:.6}, max |e| {e_max:.2e}"
+    );
     assert!(e_max < 1e-3);
     assert!(
         fastest > 0.99 * step * DT,
@@ -525,6 +547,8 @@ fn joint_decelerates_and_stops_at_its_limit() {
         let q = sim.arm.q();
         for j in 0..7 {
             let v = st.dq[j] / DT;
+            // The speed limit (1 rad/s, JointVelocityLimits) holds too.
+            assert!(v.abs() <= 1.0 + 1e-8, "joint {j} speed {v}");
             assert!(
                 (v - v_prev[j]).abs() <= a_max * DT + 1e-8,
                 "joint {j} cycle {k}"
@@ -542,6 +566,7 @@ fn joint_decelerates_and_stops_at_its_limit() {
     }
     assert!(v_peak > 0.9, "never got going: {v_peak}");
     let k = stopped_at.expect("never stopped on the limit");
+    eprintln!("acceleration: peak {v_peak:.4} rad/s, on the limit with v = 0 at cycle {k}");
     assert!(k < 300, "took {k} cycles");
     assert!(v_prev[3].abs() < 1e-6);
     assert!((sim.arm.q()[3] - limit).abs() < 1e-6);
