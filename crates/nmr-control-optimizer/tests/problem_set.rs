@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use nmr_control_optimizer::{BackendKind, Problem, Settings};
+use nmr_control_optimizer::{BackendKind, Problem, Settings, Solution, Solver};
 
 fn problem_dir() -> Option<PathBuf> {
     if let Ok(d) = std::env::var("NMR_PROBLEMS_DIR") {
@@ -22,6 +22,12 @@ fn problem_dir() -> Option<PathBuf> {
 }
 
 fn grade(backend: BackendKind) -> Vec<String> {
+    grade_with(backend, false, true)
+}
+
+/// Grades every problem; `reuse` solves them all with one [`Solver`] (sizes change from one problem to the
+/// next, as when fixtures come and go), with or without warm start.
+fn grade_with(backend: BackendKind, reuse: bool, warm_start: bool) -> Vec<String> {
     let Some(dir) = problem_dir() else {
         eprintln!("development problem set not found: skipped");
         return vec![];
@@ -39,15 +45,23 @@ fn grade(backend: BackendKind) -> Vec<String> {
     );
     let settings = Settings {
         backend,
+        warm_start,
         ..Settings::default()
     };
+    let mut shared = Solver::new(settings.clone()).unwrap();
     let mut failures = vec![];
     for path in files {
         let text = std::fs::read_to_string(&path).unwrap();
         let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
         let p = Problem::from_json_str(&text).unwrap();
         let name = path.file_name().unwrap().to_string_lossy().to_string();
-        let s = p.solve_with(&settings).unwrap();
+        let s = if reuse {
+            let mut out = Solution::default();
+            shared.solve(p.as_ref(), &mut out).unwrap();
+            out
+        } else {
+            p.solve_with(&settings).unwrap()
+        };
         let expected = doc["expected"]["status"].as_str().unwrap();
         let ok = match expected {
             "infeasible" => {
@@ -88,5 +102,23 @@ fn clarabel_passes_the_development_set() {
 #[test]
 fn native_passes_the_development_set() {
     let f = grade(BackendKind::ActiveSet);
+    assert!(f.is_empty(), "{} failures:\n{}", f.len(), f.join("\n"));
+}
+
+#[test]
+fn native_solver_reused_across_problems_cold() {
+    let f = grade_with(BackendKind::ActiveSet, true, false);
+    assert!(f.is_empty(), "{} failures:\n{}", f.len(), f.join("\n"));
+}
+
+#[test]
+fn native_solver_reused_across_problems_warm() {
+    let f = grade_with(BackendKind::ActiveSet, true, true);
+    assert!(f.is_empty(), "{} failures:\n{}", f.len(), f.join("\n"));
+}
+
+#[test]
+fn clarabel_solver_reused_across_problems() {
+    let f = grade_with(BackendKind::Clarabel, true, false);
     assert!(f.is_empty(), "{} failures:\n{}", f.len(), f.join("\n"));
 }
