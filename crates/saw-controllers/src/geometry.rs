@@ -3,13 +3,13 @@
 use nalgebra::{Matrix3, Matrix6xX, Rotation3, UnitQuaternion, Vector3};
 use nmr_control_optimizer::Rows;
 
-/// The cross-product matrix [v]x, with [v]x w = v x w.
+/// The cross-product matrix `[v]x`, with `[v]x w = v x w`.
 pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
 /// The rotation error from `current` to `target` as a rotation vector in the base frame: the axis-angle
-/// vector r with exp([r]x) current = target (|r| <= pi).
+/// vector r with `exp([r]x) current = target` (|r| <= pi).
 pub fn rotation_error(current: &UnitQuaternion<f64>, target: &UnitQuaternion<f64>) -> Vector3<f64> {
     (target * current.inverse()).scaled_axis()
 }
@@ -37,13 +37,11 @@ pub fn set_linear_row(
     jacobian: &Matrix6xX<f64>,
     scale: f64,
 ) {
-    for j in 0..jacobian.ncols() {
-        rows.x[(row, j)] =
-            scale * (w.x * jacobian[(0, j)] + w.y * jacobian[(1, j)] + w.z * jacobian[(2, j)]);
-    }
+    set_projected_row(rows, row, w, jacobian, 0, scale);
 }
 
-/// Writes `scale * w^T J_ang` into row `row` of `rows.x`.
+/// Writes `scale * w^T J_ang` (the rate of the frame's rotation about w) into row `row` of `rows.x`, in the
+/// first J.ncols() columns.
 pub fn set_angular_row(
     rows: &mut Rows<'_>,
     row: usize,
@@ -51,9 +49,24 @@ pub fn set_angular_row(
     jacobian: &Matrix6xX<f64>,
     scale: f64,
 ) {
+    set_projected_row(rows, row, w, jacobian, 3, scale);
+}
+
+/// Writes `scale * w^T J[first..first + 3, :]` into row `row` of `rows.x` (first = 0: linear rows, 3:
+/// angular rows).
+fn set_projected_row(
+    rows: &mut Rows<'_>,
+    row: usize,
+    w: &Vector3<f64>,
+    jacobian: &Matrix6xX<f64>,
+    first: usize,
+    scale: f64,
+) {
     for j in 0..jacobian.ncols() {
-        rows.x[(row, j)] =
-            scale * (w.x * jacobian[(3, j)] + w.y * jacobian[(4, j)] + w.z * jacobian[(5, j)]);
+        rows.x[(row, j)] = scale
+            * (w.x * jacobian[(first, j)]
+                + w.y * jacobian[(first + 1, j)]
+                + w.z * jacobian[(first + 2, j)]);
     }
 }
 
