@@ -3,10 +3,6 @@
 //! tableau by the Clarabel crate directly (a cross-check of the backend used).
 #![allow(dead_code)]
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::Vector3;
@@ -172,82 +168,9 @@ pub fn fill(opt: &mut ControlOptimizer, fixtures: &mut [&mut dyn Fixture], ctx: 
     }
 }
 
-/// Solves the optimizer's current tableau with Clarabel: min ||C z - d||^2 s.t. A z >= b, E z = f, bounds.
+/// Solves the optimizer's current tableau with Clarabel directly (the shared reference of tests/common).
 pub fn reference_solve(opt: &mut ControlOptimizer) -> Vec<f64> {
     let p = opt.to_problem().unwrap();
-    let n = p.c.ncols();
-    // P = 2 C^T C (upper triangle), q = -2 C^T d.
-    let mut hess = vec![vec![0.0; n]; n];
-    let mut q = vec![0.0; n];
-    for i in 0..n {
-        for j in i..n {
-            let mut v = 0.0;
-            for r in 0..p.c.nrows() {
-                v += p.c[(r, i)] * p.c[(r, j)];
-            }
-            hess[i][j] = 2.0 * v;
-        }
-        let mut v = 0.0;
-        for r in 0..p.c.nrows() {
-            v += p.c[(r, i)] * p.d[r];
-        }
-        q[i] = -2.0 * v;
-    }
-    let mut rows: Vec<Vec<f64>> = Vec::new();
-    let mut rhs = Vec::new();
-    for r in 0..p.e.nrows() {
-        rows.push((0..n).map(|j| p.e[(r, j)]).collect());
-        rhs.push(p.f[r]);
-    }
-    let zeros = rows.len();
-    for r in 0..p.a.nrows() {
-        rows.push((0..n).map(|j| -p.a[(r, j)]).collect());
-        rhs.push(-p.b[r]);
-    }
-    for j in 0..n {
-        if p.lower[j].is_finite() {
-            let mut row = vec![0.0; n];
-            row[j] = -1.0;
-            rows.push(row);
-            rhs.push(-p.lower[j]);
-        }
-        if p.upper[j].is_finite() {
-            let mut row = vec![0.0; n];
-            row[j] = 1.0;
-            rows.push(row);
-            rhs.push(p.upper[j]);
-        }
-    }
-    let nonneg = rows.len() - zeros;
-    let mut cones = Vec::new();
-    if zeros > 0 {
-        cones.push(SupportedConeT::ZeroConeT(zeros));
-    }
-    if nonneg > 0 {
-        cones.push(SupportedConeT::NonnegativeConeT(nonneg));
-    }
-    let pm = CscMatrix::from(&hess);
-    let am = if rows.is_empty() {
-        CscMatrix::zeros((0, n))
-    } else {
-        CscMatrix::from(&rows)
-    };
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .tol_gap_abs(1e-11)
-        .tol_gap_rel(1e-11)
-        .tol_feas(1e-11)
-        .build()
-        .unwrap();
-    let mut solver = DefaultSolver::new(&pm, &q, &am, &rhs, &cones, settings).unwrap();
-    solver.solve();
-    assert!(
-        matches!(
-            solver.solution.status,
-            SolverStatus::Solved | SolverStatus::AlmostSolved
-        ),
-        "clarabel status {:?}",
-        solver.solution.status
-    );
-    solver.solution.x.clone()
+    crate::common::reference_solve(&p)
+        .expect("the Clarabel reference solves every closed-loop cycle")
 }
