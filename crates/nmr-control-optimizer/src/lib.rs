@@ -21,6 +21,7 @@
 
 mod backend;
 mod block;
+mod columns;
 mod error;
 mod problem;
 mod problem_file;

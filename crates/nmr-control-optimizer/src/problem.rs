@@ -3,6 +3,7 @@
 
 use faer::{Col, ColRef, Mat, MatRef};
 
+use crate::columns::first_non_finite;
 use crate::{Error, Part, Settings, Solution, Solver};
 
 /// A borrowed view of a problem
@@ -149,33 +150,28 @@ impl<'a> ProblemRef<'a> {
 
 fn finite_mat(part: Part, m: MatRef<'_, f64>) -> Result<(), Error> {
     for j in 0..m.ncols() {
-        for i in 0..m.nrows() {
-            let v = m[(i, j)];
-            if !v.is_finite() {
-                return Err(Error::NonFinite {
-                    part,
-                    row: i,
-                    col: j,
-                    value: v,
-                });
-            }
+        if let Some(i) = first_non_finite(m.col(j)) {
+            return Err(Error::NonFinite {
+                part,
+                row: i,
+                col: j,
+                value: m[(i, j)],
+            });
         }
     }
     Ok(())
 }
 
 fn finite_col(part: Part, c: ColRef<'_, f64>) -> Result<(), Error> {
-    for i in 0..c.nrows() {
-        if !c[i].is_finite() {
-            return Err(Error::NonFinite {
-                part,
-                row: i,
-                col: 0,
-                value: c[i],
-            });
-        }
+    match first_non_finite(c) {
+        Some(i) => Err(Error::NonFinite {
+            part,
+            row: i,
+            col: 0,
+            value: c[i],
+        }),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// An owned problem: minimise ||C z - d||^2 subject to A z >= b, E z = f, lower <= z <= upper.

@@ -37,8 +37,7 @@
 mod factor;
 mod kernels;
 
-use faer::ColRef;
-
+use crate::columns::{copy_col, copy_mat};
 use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
 
 use factor::{
@@ -80,9 +79,18 @@ pub struct ActiveSetSolver {
     jm: Vec<f64>,
     /// R_act (n x n, column-major, the leading q x q used).
     ra: Vec<f64>,
-    /// A row-major (ma x n) and b.
-    arow: Vec<f64>,
+    /// A column-major (ma x n, as the caller stores it, so the copy is a memcpy) and b.
+    acol: Vec<f64>,
     bvec: Vec<f64>,
+    /// Row norms of A, computed on first use in a solve (negative: not yet).
+    anorm: Vec<f64>,
+    /// A x - b, the residuals of the pricing scan.
+    ares: Vec<f64>,
+    /// One row of A gathered contiguously.
+    arow: Vec<f64>,
+    /// Whether jm holds J for the current factor (J = R_e^{-1} is formed only when a constraint is first added:
+    /// a cycle with nothing active never needs it).
+    j_ready: bool,
     /// E row-major (me x n), f (possibly replaced by a least-squares compromise), row norms.
     erow: Vec<f64>,
     fvec: Vec<f64>,
@@ -154,7 +162,11 @@ impl ActiveSetSolver {
     fn ndot(&self, id: usize, v: &[f64]) -> f64 {
         let (n, ma) = (self.n, self.ma);
         if id < ma {
-            dot(&self.arow[id * n..id * n + n], v)
+            let mut acc = 0.0;
+            for (j, vj) in v[..n].iter().enumerate() {
+                acc += self.acol[j * ma + id] * vj;
+            }
+            acc
         } else if id < ma + n {
             v[id - ma]
         } else if id < ma + 2 * n {
@@ -180,11 +192,18 @@ impl ActiveSetSolver {
         }
     }
 
-    /// dv <- J^T n_id.
+    /// dv <- J^T n_id (forming J first if this is the first constraint of the run).
     fn fill_dv(&mut self, id: usize) {
         let (n, ma) = (self.n, self.ma);
+        if !self.j_ready {
+            upper_inverse(&self.re, n, &mut self.jm);
+            self.j_ready = true;
+        }
         if id < ma {
-            let row = &self.arow[id * n..id * n + n];
+            for j in 0..n {
+                self.arow[j] = self.acol[j * ma + id];
+            }
+            let row = &self.arow[..n];
             for k in 0..n {
                 self.dv[k] = dot(&self.jm[k * n..k * n + n], row);
             }
@@ -334,19 +353,32 @@ impl ActiveSetSolver {
     }
 
     /// The most violated inactive inequality or bound at x, or None.
-    fn most_violated(&self) -> Option<(usize, f64)> {
+    fn most_violated(&mut self) -> Option<(usize, f64)> {
         let (n, ma) = (self.n, self.ma);
         let mut best = None;
         let mut worst = 0.0;
+        // A x - b by columns: contiguous, vectorisable axpys instead of one short dot per row.
+        let ares = &mut self.ares[..ma];
+        for (r, b) in ares.iter_mut().zip(&self.bvec[..ma]) {
+            *r = -b;
+        }
+        for j in 0..n {
+            axpy(self.x[j], &self.acol[j * ma..j * ma + ma], ares);
+        }
         for i in 0..ma {
-            if self.is_active[i] {
-                continue;
-            }
-            let s = dot(&self.arow[i * n..i * n + n], &self.x[..n]) - self.bvec[i];
-            if s < 0.0 {
-                // Row norms only for violated rows (most rows are satisfied).
-                let row = &self.arow[i * n..i * n + n];
-                let nrm = dot(row, row).sqrt();
+            let s = self.ares[i];
+            if s < 0.0 && !self.is_active[i] {
+                // Row norms only for violated rows (most rows are satisfied), once per solve.
+                let mut nrm = self.anorm[i];
+                if nrm < 0.0 {
+                    let mut ss = 0.0;
+                    for j in 0..n {
+                        let v = self.acol[j * ma + i];
+                        ss += v * v;
+                    }
+                    nrm = ss.sqrt();
+                    self.anorm[i] = nrm;
+                }
                 if -s > self.feas_tol * (nrm + self.bvec[i].abs()) {
                     let v = if nrm > 0.0 { -s / nrm } else { -s };
                     if v > worst {
@@ -487,15 +519,8 @@ impl ActiveSetSolver {
         self.feas_tol = s.feasibility_tolerance;
         self.dep_tol = s.rank_tolerance;
         grow(&mut self.qr, mc * (n + 1));
-        for j in 0..n {
-            let col = p.c.col(j);
-            for i in 0..mc {
-                self.qr[j * mc + i] = col[i];
-            }
-        }
-        for i in 0..mc {
-            self.qr[n * mc + i] = p.d[i];
-        }
+        copy_mat(&mut self.qr[..mc * n], p.c);
+        copy_col(&mut self.qr[mc * n..], p.d);
         householder_qr(&mut self.qr, mc, n + 1, n);
         grow(&mut self.r, n * n);
         grow(&mut self.g, n);
@@ -531,17 +556,13 @@ impl ActiveSetSolver {
         grow(&mut self.jm, n * n);
         grow(&mut self.ra, n * n);
 
-        grow(&mut self.arow, ma * n);
+        grow(&mut self.acol, ma * n);
         grow(&mut self.bvec, ma);
-        for j in 0..n {
-            let col = p.a.col(j);
-            for i in 0..ma {
-                self.arow[i * n + j] = col[i];
-            }
-        }
-        for i in 0..ma {
-            self.bvec[i] = p.b[i];
-        }
+        grow(&mut self.anorm, ma);
+        grow(&mut self.ares, ma);
+        copy_mat(&mut self.acol, p.a);
+        copy_col(&mut self.bvec, p.b);
+        self.anorm.fill(-1.0);
         grow(&mut self.erow, me * n);
         grow(&mut self.fvec, me);
         grow(&mut self.enorm, me);
@@ -557,11 +578,10 @@ impl ActiveSetSolver {
         }
         grow(&mut self.lo, n);
         grow(&mut self.hi, n);
-        for j in 0..n {
-            self.lo[j] = p.lower[j];
-            self.hi[j] = p.upper[j];
-        }
+        copy_col(&mut self.lo, p.lower);
+        copy_col(&mut self.hi, p.upper);
         for v in [
+            &mut self.arow,
             &mut self.x,
             &mut self.xunc,
             &mut self.zk,
@@ -590,10 +610,9 @@ impl ActiveSetSolver {
         (rank_def, eps)
     }
 
-    /// Resets the factor to J = R_e^{-1} with an empty active set.
+    /// Resets the factor to J = R_e^{-1} (formed lazily, see `j_ready`) with an empty active set.
     fn reset_factor(&mut self) {
-        let n = self.n;
-        upper_inverse(&self.re, n, &mut self.jm);
+        self.j_ready = false;
         self.is_active.fill(false);
         self.active.clear();
         self.u.clear();
@@ -787,6 +806,25 @@ impl ActiveSetSolver {
         }
     }
 
+    /// ||C x - d||^2 from the QR of [C | d]: ||R x - g||^2 plus the residual of Q^T d below row n (a sum of
+    /// squares, so no cancellation, and n^2/2 operations instead of mc n).
+    fn objective_at_x(&self) -> f64 {
+        let (n, mc) = (self.n, self.mc);
+        let k = mc.min(n);
+        let mut s = 0.0;
+        for i in 0..k {
+            let mut r = -self.g[i];
+            for j in i..n {
+                r += self.r[j * n + i] * self.x[j];
+            }
+            s += r * r;
+        }
+        for v in &self.qr[n * mc + k..n * mc + mc] {
+            s += v * v;
+        }
+        s
+    }
+
     /// Solves a validated problem.
     pub fn solve(
         &mut self,
@@ -821,7 +859,8 @@ impl ActiveSetSolver {
                     Status::ContradictoryInequalities
                 };
                 out.x.fill(0.0);
-                out.objective = p.objective(out.x.as_ref());
+                self.x[..n].fill(0.0);
+                out.objective = self.objective_at_x();
                 self.warm.clear();
                 self.warm_dims = None;
                 return Ok(());
@@ -849,8 +888,7 @@ impl ActiveSetSolver {
             }
             out.active_set.push(self.constraint_of(id));
         }
-        let xr: ColRef<'_, f64> = out.x.as_ref();
-        out.objective = p.objective(xr);
+        out.objective = self.objective_at_x();
         self.warm.clear();
         for &id in &self.active {
             if id < ma + 2 * n {
