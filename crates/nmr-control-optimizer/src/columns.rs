@@ -34,13 +34,7 @@ pub(crate) fn first_non_finite(src: ColRef<'_, f64>) -> Option<usize> {
     match src.try_as_col_major() {
         Some(s) => {
             let s = s.as_slice();
-            // v * 0 is 0 for every finite v and NaN otherwise: one branch-free pass, then a search only when
-            // something is wrong.
-            let mut acc = 0.0;
-            for v in s {
-                acc += v * 0.0;
-            }
-            if acc == 0.0 {
+            if all_finite(s) {
                 None
             } else {
                 s.iter().position(|v| !v.is_finite())
@@ -48,4 +42,22 @@ pub(crate) fn first_non_finite(src: ColRef<'_, f64>) -> Option<usize> {
         }
         None => (0..src.nrows()).find(|&i| !src[i].is_finite()),
     }
+}
+
+/// Whether every entry is finite: v * 0 is 0 for a finite v and NaN otherwise, summed in four independent
+/// lanes so the pass vectorises (a fold of `is_finite` does not).
+#[inline]
+fn all_finite(s: &[f64]) -> bool {
+    let mut acc = [0.0f64; 4];
+    let mut chunks = s.chunks_exact(4);
+    for c in &mut chunks {
+        for l in 0..4 {
+            acc[l] += c[l] * 0.0;
+        }
+    }
+    let mut tail = 0.0;
+    for v in chunks.remainder() {
+        tail += v * 0.0;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail == 0.0
 }

@@ -46,6 +46,140 @@ pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
     }
 }
 
+/// The zero pattern of the rows of a column-major m x n matrix: for each row its first and last non-zero column
+/// (first = n for an all-zero row). Rows are scanned from both ends, so a dense row costs two reads.
+pub fn row_supports(c: &[f64], m: usize, n: usize, first: &mut [usize], last: &mut [usize]) {
+    for i in 0..m {
+        let mut f = n;
+        for j in 0..n {
+            if c[j * m + i] != 0.0 {
+                f = j;
+                break;
+            }
+        }
+        let mut l = f;
+        if f < n {
+            for j in (f..n).rev() {
+                if c[j * m + i] != 0.0 {
+                    l = j;
+                    break;
+                }
+            }
+        }
+        first[i] = f;
+        last[i] = l;
+    }
+}
+
+/// Rough operation counts of the two QR methods for [C | d] with the given row supports: (Householder,
+/// rotations). Householder works on the whole trailing matrix; rotations touch only each row's support (and
+/// the fill it meets), and a row with one non-zero that lands on an empty row of R costs nothing.
+pub fn qr_costs(m: usize, n: usize, first: &[usize], last: &[usize]) -> (usize, usize) {
+    let mut hh = 0;
+    for k in 0..m.min(n) {
+        hh += 4 * (m - k) * (n + 1 - k);
+    }
+    let mut rot = 0;
+    for i in 0..m {
+        if first[i] < n {
+            let w = last[i] - first[i] + 1;
+            rot += if w == 1 { 4 } else { 3 * w * w + 20 * w };
+        }
+    }
+    (hh, rot)
+}
+
+/// QR of [C | d] row by row with plane rotations, for structured C (a task Jacobian over a diagonal of damping
+/// rows, block-diagonal two-arm problems): each row is rotated into R only over its own non-zero span and the
+/// span R's rows have already filled, so the zeros of C cost nothing. Rows with one non-zero go first and
+/// land on empty rows of R exactly.
+///
+/// `c` is column-major m x n (leading dimension m) followed by d (column n); `first` / `last` are the row
+/// supports from [`row_supports`]. On return `rr` holds R row-major (n x n upper triangular; a row of R that no
+/// row of C reached is zero) and `g` holds (Q^T d)_{1..n}; the result is ||d||^2 - ||g||^2, the squared
+/// residual that no choice of z can reduce, accumulated as a sum of squares. `w` (n), `rend` (n) and `placed`
+/// (m) are scratch.
+#[allow(clippy::too_many_arguments)]
+pub fn givens_qr(
+    c: &[f64],
+    m: usize,
+    n: usize,
+    first: &[usize],
+    last: &[usize],
+    rr: &mut [f64],
+    g: &mut [f64],
+    w: &mut [f64],
+    rend: &mut [usize],
+    placed: &mut [bool],
+) -> f64 {
+    const EMPTY: usize = usize::MAX;
+    rr[..n * n].fill(0.0);
+    g[..n].fill(0.0);
+    rend[..n].fill(EMPTY);
+    let d = &c[n * m..n * m + m];
+    let mut rss = 0.0;
+    // Rows with a single non-zero, onto empty rows of R.
+    for i in 0..m {
+        let f = first[i];
+        placed[i] = f == n || (f == last[i] && rend[f] == EMPTY);
+        if f == n {
+            rss += d[i] * d[i];
+        } else if placed[i] {
+            rr[f * n + f] = c[f * m + i];
+            g[f] = d[i];
+            rend[f] = f;
+        }
+    }
+    for i in 0..m {
+        if placed[i] {
+            continue;
+        }
+        let f = first[i];
+        let mut l = last[i];
+        for j in f..=l {
+            w[j] = c[j * m + i];
+        }
+        let mut rhs = d[i];
+        let mut k = f;
+        // Invariant: w is zero outside k..=l.
+        while k <= l {
+            let wk = w[k];
+            if wk == 0.0 {
+                k += 1;
+                continue;
+            }
+            if rend[k] == EMPTY {
+                // An empty row of R takes the rest of this row as it is.
+                rr[k * n + k..k * n + l + 1].copy_from_slice(&w[k..=l]);
+                g[k] = rhs;
+                rend[k] = l;
+                rhs = 0.0;
+                break;
+            }
+            let end = l.max(rend[k]);
+            for v in &mut w[l + 1..=end] {
+                *v = 0.0;
+            }
+            let (cs, sn, h) = givens(rr[k * n + k], wk);
+            rr[k * n + k] = h;
+            rotate(
+                cs,
+                sn,
+                &mut rr[k * n + k + 1..k * n + end + 1],
+                &mut w[k + 1..=end],
+            );
+            let gk = g[k];
+            g[k] = cs * gk + sn * rhs;
+            rhs = cs * rhs - sn * gk;
+            rend[k] = end;
+            l = end;
+            k += 1;
+        }
+        rss += rhs * rhs;
+    }
+    rss
+}
+
 /// Solves R x = b in place (R upper triangular n x n, column-major, leading dimension ld). A zero pivot gives a
 /// zero component (never a NaN).
 pub fn solve_upper(r: &[f64], ld: usize, n: usize, x: &mut [f64]) {
@@ -107,4 +241,122 @@ pub fn add_tikhonov(r: &mut [f64], n: usize, eps: f64, row: &mut [f64]) {
 pub fn rotate_columns(m: &mut [f64], ld: usize, a: usize, b: usize, c: f64, s: f64) {
     let (lo, hi) = m.split_at_mut(b * ld);
     rotate(c, s, &mut lo[a * ld..a * ld + ld], &mut hi[..ld]);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// R^T R, R^T g and ||g||^2 + rss from either QR must equal C^T C, C^T d and ||d||^2.
+    fn check_qr(c: &[f64], m: usize, n: usize) {
+        let cd: Vec<f64> = c.to_vec();
+        let (mut first, mut last) = (vec![0; m], vec![0; m]);
+        row_supports(&cd, m, n, &mut first, &mut last);
+        let mut rr = vec![0.0; n * n];
+        let mut g = vec![0.0; n];
+        let (mut w, mut rend, mut placed) = (vec![0.0; n], vec![0; n], vec![false; m]);
+        let rss = givens_qr(
+            &cd,
+            m,
+            n,
+            &first,
+            &last,
+            &mut rr,
+            &mut g,
+            &mut w,
+            &mut rend,
+            &mut placed,
+        );
+        let mut hq = cd.clone();
+        householder_qr(&mut hq, m, n + 1, n);
+        let k = m.min(n);
+        let rh = |i: usize, j: usize| if i <= j && i < k { hq[j * m + i] } else { 0.0 };
+        let gh: Vec<f64> = (0..n)
+            .map(|i| if i < k { hq[n * m + i] } else { 0.0 })
+            .collect();
+        let rss_h: f64 = hq[n * m + k..n * m + m].iter().map(|v| v * v).sum();
+        let scale: f64 = cd.iter().map(|v| v * v).sum::<f64>().max(1.0);
+        for a in 0..n {
+            for b in 0..n {
+                let ctc: f64 = (0..m).map(|i| cd[a * m + i] * cd[b * m + i]).sum();
+                let rg: f64 = (0..n).map(|i| rr[i * n + a] * rr[i * n + b]).sum();
+                let rh2: f64 = (0..n).map(|i| rh(i, a) * rh(i, b)).sum();
+                assert!((ctc - rg).abs() <= 1e-12 * scale, "givens R^T R ({a},{b})");
+                assert!(
+                    (ctc - rh2).abs() <= 1e-12 * scale,
+                    "householder R^T R ({a},{b})"
+                );
+            }
+            let ctd: f64 = (0..m).map(|i| cd[a * m + i] * cd[n * m + i]).sum();
+            let rtg: f64 = (0..n).map(|i| rr[i * n + a] * g[i]).sum();
+            let rtg_h: f64 = (0..n).map(|i| rh(i, a) * gh[i]).sum();
+            assert!((ctd - rtg).abs() <= 1e-12 * scale, "givens R^T g ({a})");
+            assert!(
+                (ctd - rtg_h).abs() <= 1e-12 * scale,
+                "householder R^T g ({a})"
+            );
+        }
+        let dd: f64 = cd[n * m..].iter().map(|v| v * v).sum();
+        let gg: f64 = g.iter().map(|v| v * v).sum();
+        let gg_h: f64 = gh.iter().map(|v| v * v).sum();
+        assert!((dd - gg - rss).abs() <= 1e-12 * scale);
+        assert!((dd - gg_h - rss_h).abs() <= 1e-12 * scale);
+        for i in 0..n {
+            for j in 0..i {
+                assert_eq!(rr[i * n + j], 0.0, "givens R not upper triangular");
+            }
+        }
+    }
+
+    /// A column-major m x (n+1) matrix from rows.
+    fn from_rows(rows: &[&[f64]]) -> (Vec<f64>, usize, usize) {
+        let m = rows.len();
+        let n = rows[0].len() - 1;
+        let mut c = vec![0.0; m * (n + 1)];
+        for (i, r) in rows.iter().enumerate() {
+            for (j, v) in r.iter().enumerate() {
+                c[j * m + i] = *v;
+            }
+        }
+        (c, m, n)
+    }
+
+    #[test]
+    fn rotations_and_reflections_agree_on_structured_matrices() {
+        // A Jacobian over damping rows, a repeated singleton, an all-zero row, a block-diagonal pair and an
+        // empty column (rank deficient).
+        let (c, m, n) = from_rows(&[
+            &[1.0, 2.0, 0.0, -1.0, 0.0, 0.5],
+            &[0.0, 3.0, 1.0, 0.0, 0.0, -2.0],
+            &[0.1, 0.0, 0.0, 0.0, 0.0, 1.0],
+            &[0.0, 0.0, 0.0, 2.0, 0.0, 0.3],
+            &[0.0, 0.0, 0.0, 2.0, 0.0, -0.7],
+            &[0.0, 0.0, 0.0, 0.0, 0.0, 4.0],
+            &[0.0, 0.0, 5.0, 0.0, 0.0, 0.0],
+        ]);
+        check_qr(&c, m, n);
+        // Fewer rows than columns.
+        let (c, m, n) = from_rows(&[&[1.0, 2.0, 3.0, 4.0], &[0.0, 0.0, 1.0, 1.0]]);
+        check_qr(&c, m, n);
+        // Two arms: block-diagonal Jacobians then a diagonal.
+        let mut rows: Vec<Vec<f64>> = Vec::new();
+        for a in 0..2 {
+            for r in 0..3 {
+                let mut row = vec![0.0; 9];
+                for j in 0..4 {
+                    row[4 * a + j] = ((r * 7 + j * 3 + a) as f64).sin();
+                }
+                row[8] = r as f64 - 1.0;
+                rows.push(row);
+            }
+        }
+        for j in 0..8 {
+            let mut row = vec![0.0; 9];
+            row[j] = 0.1 * (j + 1) as f64;
+            rows.push(row);
+        }
+        let refs: Vec<&[f64]> = rows.iter().map(|r| r.as_slice()).collect();
+        let (c, m, n) = from_rows(&refs);
+        check_qr(&c, m, n);
+    }
 }

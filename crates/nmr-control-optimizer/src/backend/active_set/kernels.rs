@@ -36,9 +36,24 @@ pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
-/// The Euclidean norm, scaled against overflow and underflow.
+/// Sums of squares in this range are safe to take the root of directly: no entry can have overflowed or
+/// lost its digits to underflow.
+const SAFE_SQ_MIN: f64 = 1e-280;
+const SAFE_SQ_MAX: f64 = 1e280;
+
+/// The Euclidean norm: one pass of squares when that is safe, else scaled against overflow and underflow.
 #[inline]
 pub fn norm2(x: &[f64]) -> f64 {
+    let ss = dot(x, x);
+    if (SAFE_SQ_MIN..=SAFE_SQ_MAX).contains(&ss) {
+        return ss.sqrt();
+    }
+    norm2_scaled(x)
+}
+
+/// The Euclidean norm, scaled against overflow and underflow.
+#[cold]
+fn norm2_scaled(x: &[f64]) -> f64 {
     let mut scale: f64 = 0.0;
     for v in x {
         scale = scale.max(v.abs());
@@ -75,7 +90,14 @@ pub fn givens(a: f64, b: f64) -> (f64, f64, f64) {
             (-1.0, 0.0, -a)
         }
     } else {
-        let h = a.hypot(b);
-        (a / h, b / h, h)
+        let ss = a * a + b * b;
+        // hypot is a slow library call; the plain root is exact enough when nothing over- or underflowed.
+        let h = if (SAFE_SQ_MIN..=SAFE_SQ_MAX).contains(&ss) {
+            ss.sqrt()
+        } else {
+            a.hypot(b)
+        };
+        let inv = 1.0 / h;
+        (a * inv, b * inv, h)
     }
 }

@@ -41,7 +41,8 @@ use crate::columns::{copy_col, copy_mat};
 use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
 
 use factor::{
-    add_tikhonov, householder_qr, rotate_columns, solve_upper, solve_upper_transpose, upper_inverse,
+    add_tikhonov, givens_qr, householder_qr, qr_costs, rotate_columns, row_supports, solve_upper,
+    solve_upper_transpose, upper_inverse,
 };
 use kernels::{axpy, dot, givens, norm2};
 
@@ -71,6 +72,16 @@ pub struct ActiveSetSolver {
     qr: Vec<f64>,
     /// R of C (n x n, column-major).
     r: Vec<f64>,
+    /// The squared residual of the objective that no z reduces (||d||^2 - ||g||^2).
+    rss: f64,
+    /// Row supports of C, and the scratch of the row-by-row QR (R row-major, one row, R's row spans, rows
+    /// already placed).
+    row_first: Vec<usize>,
+    row_last: Vec<usize>,
+    rr: Vec<f64>,
+    qr_row: Vec<f64>,
+    rend: Vec<usize>,
+    placed: Vec<bool>,
     /// g = (Q^T d)_{1..n}.
     g: Vec<f64>,
     /// The factor of H: R, or R_e with the Tikhonov term.
@@ -88,6 +99,10 @@ pub struct ActiveSetSolver {
     ares: Vec<f64>,
     /// One row of A gathered contiguously.
     arow: Vec<f64>,
+    /// Whether J is still the upper triangle R_e^{-1} (no add or drop since it was formed).
+    j_triangular: bool,
+    /// Indices of the non-zeros of arow.
+    nz: Vec<usize>,
     /// Whether jm holds J for the current factor (J = R_e^{-1} is formed only when a constraint is first added:
     /// a cycle with nothing active never needs it).
     j_ready: bool,
@@ -198,15 +213,13 @@ impl ActiveSetSolver {
         if !self.j_ready {
             upper_inverse(&self.re, n, &mut self.jm);
             self.j_ready = true;
+            self.j_triangular = true;
         }
         if id < ma {
             for j in 0..n {
                 self.arow[j] = self.acol[j * ma + id];
             }
-            let row = &self.arow[..n];
-            for k in 0..n {
-                self.dv[k] = dot(&self.jm[k * n..k * n + n], row);
-            }
+            self.jt_times_row();
         } else if id < ma + n {
             let j = id - ma;
             for k in 0..n {
@@ -219,7 +232,39 @@ impl ActiveSetSolver {
             }
         } else {
             let i = id - ma - 2 * n;
-            let row = &self.erow[i * n..i * n + n];
+            self.arow[..n].copy_from_slice(&self.erow[i * n..i * n + n]);
+            self.jt_times_row();
+        }
+    }
+
+    /// dv <- J^T a for the row a held in arow. Constraint rows of fixtures are often sparse (a joint limit, one
+    /// arm of two), so a row with few non-zeros costs n times its non-zeros; while J is still the triangle
+    /// R_e^{-1} the dense products stop at the diagonal.
+    fn jt_times_row(&mut self) {
+        let n = self.n;
+        let row = &self.arow[..n];
+        let mut nnz = 0;
+        for (j, &v) in row.iter().enumerate() {
+            if v != 0.0 {
+                self.nz[nnz] = j;
+                nnz += 1;
+            }
+        }
+        if 3 * nnz <= n {
+            let nz = &self.nz[..nnz];
+            for k in 0..n {
+                let col = &self.jm[k * n..k * n + n];
+                let mut acc = 0.0;
+                for &j in nz {
+                    acc += col[j] * row[j];
+                }
+                self.dv[k] = acc;
+            }
+        } else if self.j_triangular {
+            for k in 0..n {
+                self.dv[k] = dot(&self.jm[k * n..k * n + k + 1], &row[..k + 1]);
+            }
+        } else {
             for k in 0..n {
                 self.dv[k] = dot(&self.jm[k * n..k * n + n], row);
             }
@@ -271,6 +316,7 @@ impl ActiveSetSolver {
                 }
             }
         }
+        self.j_triangular = false;
         self.ra[q * n..q * n + q + 1].copy_from_slice(&self.dv[..q + 1]);
         self.active.push(id);
         self.is_active[id] = true;
@@ -282,6 +328,7 @@ impl ActiveSetSolver {
         let q = self.active.len();
         let id = self.active.remove(l);
         self.u.remove(l);
+        self.j_triangular = false;
         self.is_active[id] = false;
         // Shift columns l+1..q of R_act left.
         for j in l..q - 1 {
@@ -521,17 +568,9 @@ impl ActiveSetSolver {
         grow(&mut self.qr, mc * (n + 1));
         copy_mat(&mut self.qr[..mc * n], p.c);
         copy_col(&mut self.qr[mc * n..], p.d);
-        householder_qr(&mut self.qr, mc, n + 1, n);
         grow(&mut self.r, n * n);
         grow(&mut self.g, n);
-        self.r.fill(0.0);
-        self.g.fill(0.0);
-        let k = mc.min(n);
-        for j in 0..n {
-            let top = (j + 1).min(k);
-            self.r[j * n..j * n + top].copy_from_slice(&self.qr[j * mc..j * mc + top]);
-        }
-        self.g[..k].copy_from_slice(&self.qr[n * mc..n * mc + k]);
+        self.factor_objective();
         let mut rmax: f64 = 0.0;
         let mut rmin = f64::INFINITY;
         for j in 0..n {
@@ -578,6 +617,9 @@ impl ActiveSetSolver {
         }
         grow(&mut self.lo, n);
         grow(&mut self.hi, n);
+        if self.nz.len() < n {
+            self.nz.resize(n, 0);
+        }
         copy_col(&mut self.lo, p.lower);
         copy_col(&mut self.hi, p.upper);
         for v in [
@@ -608,6 +650,57 @@ impl ActiveSetSolver {
             self.warm.reserve(n + 1 - self.warm.len());
         }
         (rank_def, eps)
+    }
+
+    /// R, g and the irreducible residual rss of [C | d] (in qr): by rotations row by row when the zeros of C make
+    /// that cheaper, by Householder reflections otherwise.
+    fn factor_objective(&mut self) {
+        let (n, mc) = (self.n, self.mc);
+        if self.row_first.len() < mc {
+            self.row_first.resize(mc, 0);
+            self.row_last.resize(mc, 0);
+            self.placed.resize(mc, false);
+        }
+        row_supports(&self.qr, mc, n, &mut self.row_first, &mut self.row_last);
+        let (hh, rot) = qr_costs(mc, n, &self.row_first[..mc], &self.row_last[..mc]);
+        if rot < hh {
+            grow(&mut self.rr, n * n);
+            grow(&mut self.qr_row, n);
+            if self.rend.len() < n {
+                self.rend.resize(n, 0);
+            }
+            self.rss = givens_qr(
+                &self.qr,
+                mc,
+                n,
+                &self.row_first,
+                &self.row_last,
+                &mut self.rr,
+                &mut self.g,
+                &mut self.qr_row,
+                &mut self.rend,
+                &mut self.placed,
+            );
+            for j in 0..n {
+                for i in 0..=j {
+                    self.r[j * n + i] = self.rr[i * n + j];
+                }
+                for i in j + 1..n {
+                    self.r[j * n + i] = 0.0;
+                }
+            }
+            return;
+        }
+        householder_qr(&mut self.qr, mc, n + 1, n);
+        self.r.fill(0.0);
+        self.g.fill(0.0);
+        let k = mc.min(n);
+        for j in 0..n {
+            let top = (j + 1).min(k);
+            self.r[j * n..j * n + top].copy_from_slice(&self.qr[j * mc..j * mc + top]);
+        }
+        self.g[..k].copy_from_slice(&self.qr[n * mc..n * mc + k]);
+        self.rss = self.qr[n * mc + k..n * mc + mc].iter().map(|v| v * v).sum();
     }
 
     /// Resets the factor to J = R_e^{-1} (formed lazily, see `j_ready`) with an empty active set.
@@ -808,21 +901,17 @@ impl ActiveSetSolver {
 
     /// ||C x - d||^2 from the QR of [C | d]: ||R x - g||^2 plus the residual of Q^T d below row n (a sum of
     /// squares, so no cancellation, and n^2/2 operations instead of mc n).
-    fn objective_at_x(&self) -> f64 {
-        let (n, mc) = (self.n, self.mc);
-        let k = mc.min(n);
-        let mut s = 0.0;
-        for i in 0..k {
-            let mut r = -self.g[i];
-            for j in i..n {
-                r += self.r[j * n + i] * self.x[j];
-            }
-            s += r * r;
+    fn objective_at_x(&mut self) -> f64 {
+        let n = self.n;
+        let k = self.mc.min(n);
+        let res = &mut self.zv[..k];
+        for (r, g) in res.iter_mut().zip(&self.g[..k]) {
+            *r = -g;
         }
-        for v in &self.qr[n * mc + k..n * mc + mc] {
-            s += v * v;
+        for j in 0..n {
+            axpy(self.x[j], &self.r[j * n..j * n + (j + 1).min(k)], res);
         }
-        s
+        dot(res, res) + self.rss
     }
 
     /// Solves a validated problem.
