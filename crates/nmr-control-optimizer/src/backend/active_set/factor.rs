@@ -202,14 +202,12 @@ pub fn solve_upper_transpose(r: &[f64], ld: usize, n: usize, x: &mut [f64]) {
     }
 }
 
-/// out <- R^{-1} (n x n, column-major, leading dimension n; zero below the diagonal).
-pub fn upper_inverse(r: &[f64], n: usize, out: &mut [f64]) {
-    out[..n * n].fill(0.0);
-    for j in 0..n {
-        // column j of the inverse: solve R y = e_j, y has support 0..=j.
-        let col = &mut out[j * n..j * n + n];
-        col[j] = 1.0;
-        solve_upper(r, n, j + 1, col);
+/// Solves R^T x = b in place when b (and so x) is zero before `start`: the substitution begins there.
+pub fn solve_upper_transpose_from(r: &[f64], ld: usize, n: usize, start: usize, x: &mut [f64]) {
+    for j in start..n {
+        let s = x[j] - dot(&r[j * ld + start..j * ld + j], &x[start..j]);
+        let piv = r[j * ld + j];
+        x[j] = if piv != 0.0 { s / piv } else { 0.0 };
     }
 }
 

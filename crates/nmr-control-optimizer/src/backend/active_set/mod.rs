@@ -6,18 +6,23 @@
 //! The problem min ||C z - d||^2 s.t. A z >= b, E z = f, lower <= z <= upper is solved as the quadratic program
 //! min 1/2 z^T H z - (C^T d)^T z with H = C^T C, without ever forming C^T C:
 //!
-//! 1. Householder QR of [C | d] gives R (n x n upper triangular, zero-padded when C has fewer rows than
-//!    columns) and g = (Q^T d)_{1..n}, so that ||C z - d||^2 = ||R z - g||^2 + const and H = R^T R.
+//! 1. QR of [C | d] gives R (n x n upper triangular, zero-padded when C has fewer rows than columns) and
+//!    g = (Q^T d)_{1..n}, so that ||C z - d||^2 = ||R z - g||^2 + const and H = R^T R. Householder reflections
+//!    for dense C; plane rotations row by row when the zeros of C make that cheaper (a Jacobian over a
+//!    diagonal of damping rows, block-diagonal two-arm problems), chosen by an operation count.
 //! 2. If R is rank deficient (a diagonal entry below `rank_tolerance` times the largest, or no objective rows),
 //!    a Tikhonov term eps = 1e-10 max R_ii^2 (eps = 1 with no objective) is added by rotations, R_e^T R_e =
 //!    R^T R + eps I, and proximal-point passes solve min ||C z - d||^2 + eps ||z - z_k||^2 from z_0 = 0 until
 //!    ||R (z_{k+1} - z_k)|| is negligible. Started at 0 this converges to the minimum-norm optimal point when the
-//!    optimal set is affine. R is kept apart from the rotated factor J for the centre solves.
-//! 3. The dual active-set iterations keep J (n x n) with J J^T = H^{-1} and the triangular factor R_act of the
-//!    active normals N (J^T N = [R_act; 0]), updated by plane rotations on every add and drop. Equalities are
-//!    added first and never dropped; bounds are constraints on single variables (their normal is e_j, so J^T e_j
-//!    is a row of J). A constraint is violated when (b_i - a_i z) > feasibility_tolerance (||a_i|| + |b_i|), which
-//!    makes the test invariant to the scaling of rows and separates degenerate vertices from infeasibility.
+//!    optimal set is affine. R is kept apart from R_e for the centre solves.
+//! 3. The dual active-set iterations work on the images m = R_e^{-T} n of the active normals: a thin
+//!    orthonormal basis Q (n x q) and the triangle R_act with R_e^{-T} N = Q R_act, grown by Gram-Schmidt
+//!    with re-orthogonalisation on every add and kept triangular by plane rotations on every drop. This is
+//!    Goldfarb-Idnani's J = R_e^{-1} [Q Q2] without ever forming R_e^{-1} or the complement Q2: an add costs
+//!    two triangular solves and O(n q). Equalities are added first and never dropped; bounds are constraints
+//!    on single variables (normal e_j, whose forward substitution starts at j). A constraint is violated when
+//!    (b_i - a_i z) > feasibility_tolerance (||a_i|| + |b_i|), which makes the test invariant to the scaling of
+//!    rows and separates degenerate vertices from infeasibility.
 //! 4. A violated constraint whose normal lies in the span of the active normals, with no active inequality
 //!    whose multiplier can shrink, proves infeasibility: its normal and the active ones combine to a Farkas
 //!    certificate (reported in `Solution::conflicting`).
@@ -30,7 +35,7 @@
 //! solved on E z = f'.
 //!
 //! Tolerances: `feasibility_tolerance` is the violation test above; `rank_tolerance` is both the rank test of R
-//! and the dependence test of a new normal (||(J^T n)_{q..n}|| <= rank_tolerance ||J^T n||).
+//! and the dependence test of a new normal (||m - Q Q^T m|| <= rank_tolerance ||m||).
 //!
 //! The solver allocates only when a problem's size grows beyond every previous one.
 
@@ -42,7 +47,7 @@ use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
 
 use factor::{
     add_tikhonov, givens_qr, householder_qr, qr_costs, rotate_columns, row_supports, solve_upper,
-    solve_upper_transpose, upper_inverse,
+    solve_upper_transpose, solve_upper_transpose_from,
 };
 use kernels::{axpy, dot, givens, norm2};
 
@@ -86,8 +91,14 @@ pub struct ActiveSetSolver {
     g: Vec<f64>,
     /// The factor of H: R, or R_e with the Tikhonov term.
     re: Vec<f64>,
-    /// J (n x n, column-major), J J^T = H^{-1}.
-    jm: Vec<f64>,
+    /// Q (n x q used, column-major): an orthonormal basis of the active normals' images R_e^{-T} N, so that
+    /// R_e^{-T} N = Q R_act.
+    qm: Vec<f64>,
+    /// fill_dv's m = R_e^{-T} n and remainder zy, with their norms.
+    mv: Vec<f64>,
+    zy: Vec<f64>,
+    d2: f64,
+    dm: f64,
     /// R_act (n x n, column-major, the leading q x q used).
     ra: Vec<f64>,
     /// A column-major (ma x n, as the caller stores it, so the copy is a memcpy) and b.
@@ -97,15 +108,6 @@ pub struct ActiveSetSolver {
     anorm: Vec<f64>,
     /// A x - b, the residuals of the pricing scan.
     ares: Vec<f64>,
-    /// One row of A gathered contiguously.
-    arow: Vec<f64>,
-    /// Whether J is still the upper triangle R_e^{-1} (no add or drop since it was formed).
-    j_triangular: bool,
-    /// Indices of the non-zeros of arow.
-    nz: Vec<usize>,
-    /// Whether jm holds J for the current factor (J = R_e^{-1} is formed only when a constraint is first added:
-    /// a cycle with nothing active never needs it).
-    j_ready: bool,
     /// E row-major (me x n), f (possibly replaced by a least-squares compromise), row norms.
     erow: Vec<f64>,
     fvec: Vec<f64>,
@@ -207,117 +209,78 @@ impl ActiveSetSolver {
         }
     }
 
-    /// dv <- J^T n_id (forming J first if this is the first constraint of the run).
+    /// The thin factor's view of constraint id: m = R_e^{-T} n_id, its coefficients dv[..q] = Q^T m on the
+    /// active basis, the remainder zy = m - Q Q^T m orthogonal to it, and the norms d2 = ||zy||, dm = ||m||.
+    ///
+    /// In Goldfarb-Idnani terms J = R_e^{-1} [Q Q2] and dv = J^T n; only the q active columns Q are kept, so an
+    /// add costs two triangular solves and O(n q) instead of forming R_e^{-1} and updating all n columns of
+    /// J. A row's leading zeros (one arm of two, a bound) are skipped by the forward substitution.
     fn fill_dv(&mut self, id: usize) {
         let (n, ma) = (self.n, self.ma);
-        if !self.j_ready {
-            upper_inverse(&self.re, n, &mut self.jm);
-            self.j_ready = true;
-            self.j_triangular = true;
-        }
-        if id < ma {
-            for j in 0..n {
-                self.arow[j] = self.acol[j * ma + id];
+        let mv = &mut self.mv[..n];
+        let start = if id < ma {
+            for (j, v) in mv.iter_mut().enumerate() {
+                *v = self.acol[j * ma + id];
             }
-            self.jt_times_row();
-        } else if id < ma + n {
-            let j = id - ma;
-            for k in 0..n {
-                self.dv[k] = self.jm[k * n + j];
-            }
+            mv.iter().position(|&v| v != 0.0).unwrap_or(n)
         } else if id < ma + 2 * n {
-            let j = id - ma - n;
-            for k in 0..n {
-                self.dv[k] = -self.jm[k * n + j];
-            }
+            let (j, sign) = if id < ma + n {
+                (id - ma, 1.0)
+            } else {
+                (id - ma - n, -1.0)
+            };
+            mv.fill(0.0);
+            mv[j] = sign;
+            j
         } else {
             let i = id - ma - 2 * n;
-            self.arow[..n].copy_from_slice(&self.erow[i * n..i * n + n]);
-            self.jt_times_row();
+            mv.copy_from_slice(&self.erow[i * n..i * n + n]);
+            mv.iter().position(|&v| v != 0.0).unwrap_or(n)
+        };
+        solve_upper_transpose_from(&self.re, n, n, start, mv);
+        let q = self.active.len();
+        self.zy[..n].copy_from_slice(&self.mv[..n]);
+        // Modified Gram-Schmidt against the active basis; a second pass when the first cancelled most of m
+        // restores orthogonality ("twice is enough", the Daniel-Gragg-Kaufman-Stewart test).
+        for k in 0..q {
+            let qk = &self.qm[k * n..k * n + n];
+            let c = dot(qk, &self.zy[..n]);
+            self.dv[k] = c;
+            axpy(-c, qk, &mut self.zy[..n]);
         }
+        let dm = norm2(&self.mv[..n]);
+        let mut d2 = norm2(&self.zy[..n]);
+        if q > 0 && d2 < 0.7 * dm {
+            for k in 0..q {
+                let qk = &self.qm[k * n..k * n + n];
+                let c = dot(qk, &self.zy[..n]);
+                self.dv[k] += c;
+                axpy(-c, qk, &mut self.zy[..n]);
+            }
+            d2 = norm2(&self.zy[..n]);
+        }
+        self.d2 = d2;
+        self.dm = dm;
     }
 
-    /// dv <- J^T a for the row a held in arow. Constraint rows of fixtures are often sparse (a joint limit, one
-    /// arm of two), so a row with few non-zeros costs n times its non-zeros; while J is still the triangle
-    /// R_e^{-1} the dense products stop at the diagonal.
-    fn jt_times_row(&mut self) {
-        let n = self.n;
-        let row = &self.arow[..n];
-        let mut nnz = 0;
-        for (j, &v) in row.iter().enumerate() {
-            if v != 0.0 {
-                self.nz[nnz] = j;
-                nnz += 1;
-            }
-        }
-        if 3 * nnz <= n {
-            let nz = &self.nz[..nnz];
-            for k in 0..n {
-                let col = &self.jm[k * n..k * n + n];
-                let mut acc = 0.0;
-                for &j in nz {
-                    acc += col[j] * row[j];
-                }
-                self.dv[k] = acc;
-            }
-        } else if self.j_triangular {
-            for k in 0..n {
-                self.dv[k] = dot(&self.jm[k * n..k * n + k + 1], &row[..k + 1]);
-            }
-        } else {
-            for k in 0..n {
-                self.dv[k] = dot(&self.jm[k * n..k * n + n], row);
-            }
-        }
-    }
-
-    /// With dv = J^T n filled: whether n is (numerically) in the span of the active normals.
+    /// With fill_dv done: whether n is (numerically) in the span of the active normals, and ||zy||.
     fn dv_dependent(&self) -> (bool, f64) {
         let q = self.active.len();
-        let d2 = norm2(&self.dv[q..self.n]);
-        let d = norm2(&self.dv[..self.n]);
-        (d2 <= self.dep_tol * d || d2 == 0.0, d2)
+        let d2 = self.d2;
+        (q >= self.n || d2 <= self.dep_tol * self.dm || d2 == 0.0, d2)
     }
 
-    /// Appends constraint id to the factor (dv = J^T n_id must be filled and independent).
-    ///
-    /// One Householder reflection H on columns q..n of J maps dv[q..] to -+||dv[q..]|| e_q (J <- J H), which
-    /// keeps J J^T = H^{-1} and costs about two thirds of the equivalent sequence of plane rotations.
+    /// Appends constraint id to the factor (fill_dv must have been called for it, and it must be
+    /// independent): the new basis column is zy / ||zy||, and R_act gains the column [dv[..q]; ||zy||].
     fn add_to_factor(&mut self, id: usize) {
         let n = self.n;
         let q = self.active.len();
-        if q + 1 < n {
-            let alpha = norm2(&self.dv[q..n]);
-            if alpha > 0.0 {
-                let beta = if self.dv[q] >= 0.0 { -alpha } else { alpha };
-                // v = dv[q..] - beta e_0, stored in dv[q..]
-                self.dv[q] -= beta;
-                let vtv = dot(&self.dv[q..n], &self.dv[q..n]);
-                if vtv > 0.0 {
-                    // w = J2 v
-                    self.zv[..n].fill(0.0);
-                    for k in q..n {
-                        let vk = self.dv[k];
-                        if vk != 0.0 {
-                            axpy(vk, &self.jm[k * n..k * n + n], &mut self.zv[..n]);
-                        }
-                    }
-                    let sc = 2.0 / vtv;
-                    for k in q..n {
-                        let f = -sc * self.dv[k];
-                        if f != 0.0 {
-                            axpy(f, &self.zv[..n], &mut self.jm[k * n..k * n + n]);
-                        }
-                    }
-                }
-                self.dv[q] = beta;
-                for k in q + 1..n {
-                    self.dv[k] = 0.0;
-                }
-            }
+        let inv = 1.0 / self.d2;
+        for (o, z) in self.qm[q * n..q * n + n].iter_mut().zip(&self.zy[..n]) {
+            *o = z * inv;
         }
-        self.j_triangular = false;
-        self.ra[q * n..q * n + q + 1].copy_from_slice(&self.dv[..q + 1]);
+        self.ra[q * n..q * n + q].copy_from_slice(&self.dv[..q]);
+        self.ra[q * n + q] = self.d2;
         self.active.push(id);
         self.is_active[id] = true;
     }
@@ -328,7 +291,6 @@ impl ActiveSetSolver {
         let q = self.active.len();
         let id = self.active.remove(l);
         self.u.remove(l);
-        self.j_triangular = false;
         self.is_active[id] = false;
         // Shift columns l+1..q of R_act left.
         for j in l..q - 1 {
@@ -350,7 +312,7 @@ impl ActiveSetSolver {
                 self.ra[k * n + j] = c * x + s * y;
                 self.ra[k * n + j + 1] = c * y - s * x;
             }
-            rotate_columns(&mut self.jm, n, j, j + 1, c, s);
+            rotate_columns(&mut self.qm, n, j, j + 1, c, s);
         }
     }
 
@@ -364,9 +326,15 @@ impl ActiveSetSolver {
             self.rv[j] = b - self.ndot(id, &self.xunc);
         }
         solve_upper_transpose(&self.ra, n, q, &mut self.rv);
-        self.x[..n].copy_from_slice(&self.xunc[..n]);
+        // x = xunc + R_e^{-1} Q rv
+        let w = &mut self.zv[..n];
+        w.fill(0.0);
         for j in 0..q {
-            axpy(self.rv[j], &self.jm[j * n..j * n + n], &mut self.x[..n]);
+            axpy(self.rv[j], &self.qm[j * n..j * n + n], w);
+        }
+        solve_upper(&self.re, n, n, w);
+        for ((x, xu), wi) in self.x[..n].iter_mut().zip(&self.xunc[..n]).zip(w.iter()) {
+            *x = xu + wi;
         }
         solve_upper(&self.ra, n, q, &mut self.rv);
         self.u[..q].copy_from_slice(&self.rv[..q]);
@@ -516,11 +484,9 @@ impl ActiveSetSolver {
                     self.iterations += 1;
                     continue;
                 }
-                // z = J2 d2
-                self.zv[..n].fill(0.0);
-                for k in q..n {
-                    axpy(self.dv[k], &self.jm[k * n..k * n + n], &mut self.zv[..n]);
-                }
+                // The primal step direction z = R_e^{-1} zy.
+                self.zv[..n].copy_from_slice(&self.zy[..n]);
+                solve_upper(&self.re, n, n, &mut self.zv);
                 axpy(t, &self.zv[..n], &mut self.x[..n]);
                 if t2 <= t1 {
                     self.add_to_factor(p);
@@ -591,8 +557,7 @@ impl ActiveSetSolver {
         if rank_def {
             add_tikhonov(&mut self.re, n, eps, &mut self.tmp);
         }
-        // J = R_e^{-1} is formed by reset_factor at the start of each run.
-        grow(&mut self.jm, n * n);
+        grow(&mut self.qm, n * n);
         grow(&mut self.ra, n * n);
 
         grow(&mut self.acol, ma * n);
@@ -617,13 +582,11 @@ impl ActiveSetSolver {
         }
         grow(&mut self.lo, n);
         grow(&mut self.hi, n);
-        if self.nz.len() < n {
-            self.nz.resize(n, 0);
-        }
         copy_col(&mut self.lo, p.lower);
         copy_col(&mut self.hi, p.upper);
         for v in [
-            &mut self.arow,
+            &mut self.mv,
+            &mut self.zy,
             &mut self.x,
             &mut self.xunc,
             &mut self.zk,
@@ -703,9 +666,8 @@ impl ActiveSetSolver {
         self.rss = self.qr[n * mc + k..n * mc + mc].iter().map(|v| v * v).sum();
     }
 
-    /// Resets the factor to J = R_e^{-1} (formed lazily, see `j_ready`) with an empty active set.
+    /// Resets the factor to an empty active set.
     fn reset_factor(&mut self) {
-        self.j_ready = false;
         self.is_active.fill(false);
         self.active.clear();
         self.u.clear();
