@@ -39,6 +39,20 @@ impl<'a> ProblemRef<'a> {
 
     /// Checks shapes, finiteness (bounds may be infinite, never NaN) and lower <= upper. Allocation-free.
     pub fn validate(&self) -> Result<(), Error> {
+        self.check_shapes()?;
+        self.check_finite()?;
+        self.check_bounds()
+    }
+
+    /// validate() without the finiteness scan of C, d, A, b, E and f: for a backend that detects non-finite
+    /// data from its own factors and then calls [`validate`](Self::validate) for the exact error. Whenever it
+    /// fails it reports the same error as `validate`.
+    pub(crate) fn validate_structure(&self) -> Result<(), Error> {
+        let shapes_and_bounds = self.check_shapes().and_then(|()| self.check_bounds());
+        shapes_and_bounds.map_err(|e| self.validate().err().unwrap_or(e))
+    }
+
+    fn check_shapes(&self) -> Result<(), Error> {
         let n = self.c.ncols();
         let shape = |part, m: MatRef<'_, f64>, er: usize, ec: usize| {
             if m.nrows() != er || m.ncols() != ec {
@@ -72,13 +86,20 @@ impl<'a> ProblemRef<'a> {
         shape(Part::EqualityMatrix, self.e, self.e.nrows(), n)?;
         vshape(Part::EqualityVector, self.f, self.e.nrows())?;
         vshape(Part::LowerBounds, self.lower, n)?;
-        vshape(Part::UpperBounds, self.upper, n)?;
+        vshape(Part::UpperBounds, self.upper, n)
+    }
+
+    fn check_finite(&self) -> Result<(), Error> {
         finite_mat(Part::ObjectiveMatrix, self.c)?;
         finite_col(Part::ObjectiveVector, self.d)?;
         finite_mat(Part::InequalityMatrix, self.a)?;
         finite_col(Part::InequalityVector, self.b)?;
         finite_mat(Part::EqualityMatrix, self.e)?;
-        finite_col(Part::EqualityVector, self.f)?;
+        finite_col(Part::EqualityVector, self.f)
+    }
+
+    fn check_bounds(&self) -> Result<(), Error> {
+        let n = self.c.ncols();
         for j in 0..n {
             let (lo, hi) = (self.lower[j], self.upper[j]);
             if lo.is_nan() || lo == f64::INFINITY {

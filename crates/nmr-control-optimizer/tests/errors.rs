@@ -325,3 +325,97 @@ fn a_valid_file_with_null_bounds() {
     let s = solve(&p).unwrap();
     assert!((s.x[0] - 1.0).abs() < 1e-7 && (s.x[1] - 2.0).abs() < 1e-7);
 }
+
+/// The active-set backend detects non-finite data from its own factors and residuals rather than scanning
+/// every entry first: every entry of every part, NaN or infinite, must still be reported exactly, cold and
+/// after a warm start that re-adds active rows, through both of its QR methods.
+#[test]
+fn active_set_reports_every_non_finite_entry_exactly() {
+    use nmr_control_optimizer::BackendKind;
+    let n = 8;
+    // A structured C (two task rows over a damping diagonal: the rotation QR) and a dense one (Householder).
+    let mut structured = Mat::zeros(2 + n, n);
+    let mut dense = Mat::zeros(n + 2, n);
+    for j in 0..n {
+        structured[(0, j)] = 1.0 + j as f64;
+        structured[(1, j)] = (j as f64).cos();
+        structured[(2 + j, j)] = 0.1;
+        for i in 0..n + 2 {
+            dense[(i, j)] = ((i * n + j) as f64 * 0.7).sin() + if i == j { 2.0 } else { 0.0 };
+        }
+    }
+    let settings = Settings {
+        backend: BackendKind::ActiveSet,
+        ..Settings::default()
+    };
+    for c in [structured, dense] {
+        let m = c.nrows();
+        let d = Col::from_fn(m, |i| 1.0 + i as f64);
+        // Rows that are active at the optimum (x_j <= 0.01 pushes against the pull of d).
+        let a = Mat::from_fn(3, n, |i, j| {
+            if j == i {
+                -1.0
+            } else if j == i + 3 {
+                0.5
+            } else {
+                0.0
+            }
+        });
+        let b = Col::from_fn(3, |_| -0.01);
+        let e = Mat::from_fn(1, n, |_, j| if j == n - 1 { 1.0 } else { 0.0 });
+        let f = Col::from_fn(1, |_| 0.2);
+        let clean = Problem::new(c, d)
+            .with_inequalities(a, b)
+            .with_equalities(e, f);
+        let mut solver = Solver::new(settings.clone()).unwrap();
+        let mut sol = Solution::default();
+        solver.solve(clean.as_ref(), &mut sol).unwrap();
+        assert!(!sol.active_set.is_empty());
+        let parts: [(Part, usize, usize); 6] = [
+            (Part::ObjectiveMatrix, clean.c.nrows(), n),
+            (Part::ObjectiveVector, clean.c.nrows(), 1),
+            (Part::InequalityMatrix, 3, n),
+            (Part::InequalityVector, 3, 1),
+            (Part::EqualityMatrix, 1, n),
+            (Part::EqualityVector, 1, 1),
+        ];
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for (part, rows, cols) in parts {
+                for i in 0..rows {
+                    for j in 0..cols {
+                        let mut p = clean.clone();
+                        match part {
+                            Part::ObjectiveMatrix => p.c[(i, j)] = bad,
+                            Part::ObjectiveVector => p.d[i] = bad,
+                            Part::InequalityMatrix => p.a[(i, j)] = bad,
+                            Part::InequalityVector => p.b[i] = bad,
+                            Part::EqualityMatrix => p.e[(i, j)] = bad,
+                            _ => p.f[i] = bad,
+                        }
+                        for warm in [false, true] {
+                            if warm {
+                                solver.solve(clean.as_ref(), &mut sol).unwrap();
+                            } else {
+                                solver.forget_warm_start();
+                            }
+                            match solver.solve(p.as_ref(), &mut sol) {
+                                Err(Error::NonFinite {
+                                    part: got,
+                                    row,
+                                    col,
+                                    value,
+                                }) => {
+                                    assert_eq!((got, row, col), (part, i, j), "{bad} warm={warm}");
+                                    assert_eq!(value.is_nan(), bad.is_nan());
+                                }
+                                other => {
+                                    panic!("{part:?} ({i}, {j}) {bad} warm={warm}: got {other:?}")
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

@@ -46,9 +46,9 @@ impl Solver {
         self.active_set.forget_warm_start();
     }
 
-    /// Validates the problem, then solves it with the configured backend.
+    /// Validates the problem, then solves it with the configured backend (the active-set backend validates as
+    /// it goes, see [`ActiveSetSolver::solve`]).
     pub fn solve(&mut self, problem: ProblemRef<'_>, solution: &mut Solution) -> Result<(), Error> {
-        problem.validate()?;
         let backend = match self.settings.backend {
             BackendKind::Auto if problem.num_vars() > self.settings.auto_clarabel_above => {
                 BackendKind::Clarabel
@@ -57,7 +57,10 @@ impl Solver {
             other => other,
         };
         match backend {
-            BackendKind::Clarabel => self.clarabel.solve(problem, &self.settings, solution),
+            BackendKind::Clarabel => {
+                problem.validate()?;
+                self.clarabel.solve(problem, &self.settings, solution)
+            }
             _ => self.active_set.solve(problem, &self.settings, solution),
         }
     }

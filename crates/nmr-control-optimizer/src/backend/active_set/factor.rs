@@ -32,7 +32,27 @@ pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
             last -= 1;
         }
         let v = &col[..last];
-        for j in 0..ncols - k - 1 {
+        // Two columns per sweep: v is loaded once for both, and the loop overhead of these short columns
+        // (m - k entries) is halved.
+        let rest = ncols - k - 1;
+        let mut j = 0;
+        while j + 1 < rest {
+            let (a, b) = tail[j * m..(j + 2) * m].split_at_mut(m);
+            let c0 = &mut a[k..k + last];
+            let c1 = &mut b[k..k + last];
+            let (mut s0, mut s1) = (0.0, 0.0);
+            for ((vi, x0), x1) in v.iter().zip(c0.iter()).zip(c1.iter()) {
+                s0 += vi * x0;
+                s1 += vi * x1;
+            }
+            let (t0, t1) = (scale * s0, scale * s1);
+            for ((vi, x0), x1) in v.iter().zip(c0.iter_mut()).zip(c1.iter_mut()) {
+                *x0 -= t0 * vi;
+                *x1 -= t1 * vi;
+            }
+            j += 2;
+        }
+        if j < rest {
             let cj = &mut tail[j * m + k..j * m + k + last];
             let t = scale * dot(v, cj);
             if t != 0.0 {

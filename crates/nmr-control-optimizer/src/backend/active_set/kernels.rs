@@ -48,6 +48,10 @@ pub fn norm2(x: &[f64]) -> f64 {
     if (SAFE_SQ_MIN..=SAFE_SQ_MAX).contains(&ss) {
         return ss.sqrt();
     }
+    if ss.is_nan() {
+        // (The scaled pass's max would skip a NaN.)
+        return ss;
+    }
     norm2_scaled(x)
 }
 

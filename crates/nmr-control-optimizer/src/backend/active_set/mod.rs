@@ -79,6 +79,9 @@ pub struct ActiveSetSolver {
     r: Vec<f64>,
     /// The squared residual of the objective that no z reduces (||d||^2 - ||g||^2).
     rss: f64,
+    /// Whether this solve's first pricing scan has checked A x - b for non-finite entries, and found one.
+    a_checked: bool,
+    a_nonfinite: bool,
     /// Row supports of C, and the scratch of the row-by-row QR (R row-major, one row, R's row spans, rows
     /// already placed).
     row_first: Vec<usize>,
@@ -379,6 +382,13 @@ impl ActiveSetSolver {
         }
         for j in 0..n {
             axpy(self.x[j], &self.acol[j * ma..j * ma + ma], ares);
+        }
+        if !self.a_checked {
+            // A non-finite entry of A or b (or an x spoiled by one through a warm-started row) makes its
+            // residual non-finite: inf * 0 is NaN, and NaN and inf propagate. The exact entry is found
+            // afterwards by validate().
+            self.a_checked = true;
+            self.a_nonfinite = !ares.iter().fold(0.0, |acc, r| acc + r * 0.0).eq(&0.0);
         }
         for i in 0..ma {
             let s = self.ares[i];
@@ -876,14 +886,38 @@ impl ActiveSetSolver {
         dot(res, res) + self.rss
     }
 
-    /// Solves a validated problem.
+    /// Whether the factors of C and d, and E and f, are finite: a non-finite entry of C or d reaches R, g or
+    /// the residual through the QR (NaN and inf propagate through its sums and products), one of E a row norm.
+    fn factors_finite(&self) -> bool {
+        let (n, me) = (self.n, self.me);
+        let mut acc = self.rss * 0.0;
+        for j in 0..n {
+            acc += self.r[j * n..j * n + j + 1]
+                .iter()
+                .fold(0.0, |a, v| a + v * 0.0);
+        }
+        acc += self.g[..n].iter().fold(0.0, |a, v| a + v * 0.0);
+        acc += self.enorm[..me].iter().fold(0.0, |a, v| a + v * 0.0);
+        acc += self.fvec[..me].iter().fold(0.0, |a, v| a + v * 0.0);
+        acc == 0.0
+    }
+
+    /// Solves a problem. Checks its shapes and bounds first; non-finite data in C, d, A, b, E or f is detected
+    /// from the solver's own factors and residuals (instead of a separate scan of every entry) and reported as
+    /// [`ProblemRef::validate`] reports it.
     pub fn solve(
         &mut self,
         p: ProblemRef<'_>,
         s: &Settings,
         out: &mut Solution,
     ) -> Result<(), Error> {
+        p.validate_structure()?;
         let (rank_def, _eps) = self.setup(&p, s);
+        if !self.factors_finite() {
+            p.validate()?;
+        }
+        self.a_checked = false;
+        self.a_nonfinite = false;
         let (n, ma, me) = (self.n, self.ma, self.me);
         out.reset(n, ma, me);
         self.iterations = 0;
@@ -900,6 +934,10 @@ impl ActiveSetSolver {
                 // Should not happen after the compromise; treat the remaining rows as consistent.
                 outcome = Outcome::Optimal;
             }
+        }
+        // (A run that never priced, after an equality contradiction, has not looked at A.)
+        if self.a_nonfinite || (!self.a_checked && self.ma > 0) {
+            p.validate()?;
         }
         out.iterations = self.iterations;
         match outcome {
