@@ -105,3 +105,62 @@ pub fn givens(a: f64, b: f64) -> (f64, f64, f64) {
         (a * inv, b * inv, h)
     }
 }
+
+/// out[k] = col_k . v for the `ncols` columns of the column-major matrix `a` (leading dimension `ld`, rows
+/// `v.len()`), four columns per sweep so each entry of v is loaded once for four independent sums.
+#[inline]
+pub fn gemv_t(a: &[f64], ld: usize, ncols: usize, v: &[f64], out: &mut [f64]) {
+    let n = v.len();
+    let mut k = 0;
+    while k + 4 <= ncols {
+        let c0 = &a[k * ld..k * ld + n];
+        let c1 = &a[(k + 1) * ld..(k + 1) * ld + n];
+        let c2 = &a[(k + 2) * ld..(k + 2) * ld + n];
+        let c3 = &a[(k + 3) * ld..(k + 3) * ld + n];
+        let (mut s0, mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0, 0.0);
+        for i in 0..n {
+            let vi = v[i];
+            s0 += c0[i] * vi;
+            s1 += c1[i] * vi;
+            s2 += c2[i] * vi;
+            s3 += c3[i] * vi;
+        }
+        out[k] = s0;
+        out[k + 1] = s1;
+        out[k + 2] = s2;
+        out[k + 3] = s3;
+        k += 4;
+    }
+    while k < ncols {
+        out[k] = dot(&a[k * ld..k * ld + n], v);
+        k += 1;
+    }
+}
+
+/// y += alpha sum_k coef[k] col_k over the `ncols` columns of the column-major matrix `a` (leading dimension `ld`,
+/// rows `y.len()`), four columns per sweep so each entry of y is loaded and stored once for four updates.
+#[inline]
+pub fn gemv_acc(a: &[f64], ld: usize, ncols: usize, alpha: f64, coef: &[f64], y: &mut [f64]) {
+    let n = y.len();
+    let mut k = 0;
+    while k + 4 <= ncols {
+        let c0 = &a[k * ld..k * ld + n];
+        let c1 = &a[(k + 1) * ld..(k + 1) * ld + n];
+        let c2 = &a[(k + 2) * ld..(k + 2) * ld + n];
+        let c3 = &a[(k + 3) * ld..(k + 3) * ld + n];
+        let (f0, f1, f2, f3) = (
+            alpha * coef[k],
+            alpha * coef[k + 1],
+            alpha * coef[k + 2],
+            alpha * coef[k + 3],
+        );
+        for i in 0..n {
+            y[i] += (f0 * c0[i] + f1 * c1[i]) + (f2 * c2[i] + f3 * c3[i]);
+        }
+        k += 4;
+    }
+    while k < ncols {
+        axpy(alpha * coef[k], &a[k * ld..k * ld + n], y);
+        k += 1;
+    }
+}

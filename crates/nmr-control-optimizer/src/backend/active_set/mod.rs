@@ -49,7 +49,7 @@ use factor::{
     add_tikhonov, givens_qr, householder_qr, qr_costs, rotate_columns, row_supports, solve_upper,
     solve_upper_transpose, solve_upper_transpose_from,
 };
-use kernels::{axpy, dot, givens, norm2};
+use kernels::{axpy, dot, gemv_acc, gemv_t, givens, norm2};
 
 /// Relative size of the Tikhonov term for a rank-deficient C (times max R_ii^2).
 const TIKHONOV: f64 = 1e-10;
@@ -99,6 +99,8 @@ pub struct ActiveSetSolver {
     qm: Vec<f64>,
     /// fill_dv's m = R_e^{-T} n and remainder zy, with their norms.
     mv: Vec<f64>,
+    /// The constraint mv belongs to (None after set-up).
+    mv_id: Option<usize>,
     zy: Vec<f64>,
     d2: f64,
     dm: f64,
@@ -219,6 +221,35 @@ impl ActiveSetSolver {
     /// add costs two triangular solves and O(n q) instead of forming R_e^{-1} and updating all n columns of
     /// J. A row's leading zeros (one arm of two, a bound) are skipped by the forward substitution.
     fn fill_dv(&mut self, id: usize) {
+        let n = self.n;
+        if self.mv_id != Some(id) {
+            self.fill_mv(id);
+            self.mv_id = Some(id);
+        }
+        let q = self.active.len();
+        self.zy[..n].copy_from_slice(&self.mv[..n]);
+        // Classical Gram-Schmidt against the active basis (independent dot products, blocked); a second pass
+        // when the first cancelled most of m restores orthogonality ("twice is enough", with Rutishauser's
+        // factor-of-ten test).
+        gemv_t(&self.qm, n, q, &self.mv[..n], &mut self.dv[..q]);
+        gemv_acc(&self.qm, n, q, -1.0, &self.dv[..q], &mut self.zy[..n]);
+        let dm = norm2(&self.mv[..n]);
+        let mut d2 = norm2(&self.zy[..n]);
+        if q > 0 && d2 < 0.1 * dm {
+            gemv_t(&self.qm, n, q, &self.zy[..n], &mut self.tmp2[..q]);
+            gemv_acc(&self.qm, n, q, -1.0, &self.tmp2[..q], &mut self.zy[..n]);
+            for k in 0..q {
+                self.dv[k] += self.tmp2[k];
+            }
+            d2 = norm2(&self.zy[..n]);
+        }
+        self.d2 = d2;
+        self.dm = dm;
+    }
+
+    /// mv <- m = R_e^{-T} n_id. It depends on the constraint alone (R_e is fixed for a solve), so a constraint
+    /// re-examined after drops reuses it.
+    fn fill_mv(&mut self, id: usize) {
         let (n, ma) = (self.n, self.ma);
         let mv = &mut self.mv[..n];
         let start = if id < ma {
@@ -241,29 +272,6 @@ impl ActiveSetSolver {
             mv.iter().position(|&v| v != 0.0).unwrap_or(n)
         };
         solve_upper_transpose_from(&self.re, n, n, start, mv);
-        let q = self.active.len();
-        self.zy[..n].copy_from_slice(&self.mv[..n]);
-        // Modified Gram-Schmidt against the active basis; a second pass when the first cancelled most of m
-        // restores orthogonality ("twice is enough", the Daniel-Gragg-Kaufman-Stewart test).
-        for k in 0..q {
-            let qk = &self.qm[k * n..k * n + n];
-            let c = dot(qk, &self.zy[..n]);
-            self.dv[k] = c;
-            axpy(-c, qk, &mut self.zy[..n]);
-        }
-        let dm = norm2(&self.mv[..n]);
-        let mut d2 = norm2(&self.zy[..n]);
-        if q > 0 && d2 < 0.7 * dm {
-            for k in 0..q {
-                let qk = &self.qm[k * n..k * n + n];
-                let c = dot(qk, &self.zy[..n]);
-                self.dv[k] += c;
-                axpy(-c, qk, &mut self.zy[..n]);
-            }
-            d2 = norm2(&self.zy[..n]);
-        }
-        self.d2 = d2;
-        self.dm = dm;
     }
 
     /// With fill_dv done: whether n is (numerically) in the span of the active normals, and ||zy||.
@@ -332,9 +340,7 @@ impl ActiveSetSolver {
         // x = xunc + R_e^{-1} Q rv
         let w = &mut self.zv[..n];
         w.fill(0.0);
-        for j in 0..q {
-            axpy(self.rv[j], &self.qm[j * n..j * n + n], w);
-        }
+        gemv_acc(&self.qm, n, q, 1.0, &self.rv[..q], w);
         solve_upper(&self.re, n, n, w);
         for ((x, xu), wi) in self.x[..n].iter_mut().zip(&self.xunc[..n]).zip(w.iter()) {
             *x = xu + wi;
@@ -532,6 +538,7 @@ impl ActiveSetSolver {
 
     /// Copies the data and factors C. Returns (rank_deficient, eps).
     fn setup(&mut self, p: &ProblemRef<'_>, s: &Settings) -> (bool, f64) {
+        self.mv_id = None;
         let n = p.num_vars();
         let (mc, ma, me) = (p.c.nrows(), p.a.nrows(), p.e.nrows());
         self.n = n;
