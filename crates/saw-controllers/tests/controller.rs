@@ -452,6 +452,38 @@ fn an_invalid_period_is_a_safe_stop() {
     }
 }
 
+/// Fill and solve are timed apart; a part the cycle did not reach costs zero.
+#[test]
+fn fill_and_solve_are_timed_apart() {
+    use std::time::Duration;
+    let mut c = make(2, Mode::JointIncrement, State::new());
+    assert_eq!(c.command().fill_time(), Duration::ZERO);
+    assert_eq!(c.command().solve_time(), Duration::ZERO);
+    c.add("go", track("go", &[1.0, 2.0])).unwrap();
+    c.add("limit", at_least("limit", &[-1.0, -1.0], -1.0))
+        .unwrap();
+    let cmd = c.step(0.01);
+    assert!(cmd.outcome().is_ok());
+    assert!(cmd.fill_time() > Duration::ZERO && cmd.solve_time() > Duration::ZERO);
+    // A contradiction is still a solve.
+    c.add("more", at_least("more", &[1.0, 0.0], 2.0)).unwrap();
+    c.add("pos", at_least("pos", &[0.0, 1.0], 0.0)).unwrap();
+    let cmd = c.step(0.01);
+    assert!(matches!(cmd.outcome(), CycleStatus::SolverFailed(_)));
+    assert!(cmd.fill_time() > Duration::ZERO && cmd.solve_time() > Duration::ZERO);
+    // A fixture that fails while filling: fill timed, no solve.
+    c.add("failing", Failing).unwrap();
+    let cmd = c.step(0.01);
+    assert_eq!(cmd.outcome().failed_fixture(), Some("failing"));
+    assert!(cmd.fill_time() > Duration::ZERO);
+    assert_eq!(cmd.solve_time(), Duration::ZERO);
+    // An invalid period stops before either part.
+    let cmd = c.step(f64::NAN);
+    assert!(matches!(cmd.outcome(), CycleStatus::InvalidPeriod));
+    assert_eq!(cmd.fill_time(), Duration::ZERO);
+    assert_eq!(cmd.solve_time(), Duration::ZERO);
+}
+
 #[test]
 fn optimizer_misuse_is_a_safe_stop() {
     let mut c = make(2, Mode::JointVelocity, State::new());

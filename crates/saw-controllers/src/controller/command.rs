@@ -1,6 +1,7 @@
 //! [`Command`]: what one cycle of the [`Controller`](super::Controller) produced, and its [`CycleStatus`].
 
 use std::sync::Arc;
+use std::time::Duration;
 
 use nmr_control_optimizer::Status;
 
@@ -73,6 +74,10 @@ impl std::fmt::Display for CycleStatus {
 /// in [`Mode::JointIncrement`] x is this cycle's joint increment dq (rad or m), in [`Mode::JointVelocity`]
 /// it is the joint velocity q' (rad/s or m/s) to hold for dt. When the cycle fails
 /// ([`is_safe_stop`](Self::is_safe_stop)), x = 0: no motion in either mode.
+///
+/// It also says what the cycle cost: [`fill_time`](Self::fill_time) and [`solve_time`](Self::solve_time),
+/// the wall time of its two parts (measured with [`std::time::Instant`], no allocation), and the solver's
+/// [`iterations`](Self::iterations).
 #[derive(Debug)]
 pub struct Command {
     pub(super) x: Vec<f64>,
@@ -83,6 +88,8 @@ pub struct Command {
     pub(super) report: Report,
     pub(super) objective: f64,
     pub(super) iterations: usize,
+    pub(super) fill_time: Duration,
+    pub(super) solve_time: Duration,
 }
 
 impl Command {
@@ -96,6 +103,8 @@ impl Command {
             report: Report::default(),
             objective: 0.0,
             iterations: 0,
+            fill_time: Duration::ZERO,
+            solve_time: Duration::ZERO,
         }
     }
 
@@ -158,6 +167,23 @@ impl Command {
     /// The solver's active-set changes in this cycle.
     pub fn iterations(&self) -> usize {
         self.iterations
+    }
+
+    /// Wall time of the cycle's fill part: updating the offset kinematics, checking the state the fixtures
+    /// read, the counting pass and allocation, then every active fixture's `update_data` and the checks of
+    /// the rows it wrote. When a fixture fails, the time up to its failure; zero when the cycle stopped
+    /// before filling (an invalid period) and before the first cycle.
+    pub fn fill_time(&self) -> Duration {
+        self.fill_time
+    }
+
+    /// Wall time of the cycle's solve part: the optimizer's solve of the filled tableau (an optimum, a
+    /// contradiction or the iteration limit alike). Zero when the cycle stopped before the solve (an invalid
+    /// period, a fixture that failed while filling) and before the first cycle. Turning the solution into
+    /// the command (copying x, mapping a certificate to the fixtures) is in neither part, so
+    /// `fill_time + solve_time` is a little under the wall time of [`Controller::step`](super::Controller::step).
+    pub fn solve_time(&self) -> Duration {
+        self.solve_time
     }
 
     fn valid_dt(&self) -> bool {

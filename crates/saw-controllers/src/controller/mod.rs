@@ -6,6 +6,7 @@ mod report;
 use std::any::Any;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use nmr_control_optimizer::{Block, BlockSize, Constraint, ControlOptimizer, Problem, Settings};
 
@@ -81,6 +82,11 @@ struct Entry {
 ///
 /// Changes (add, replace, activate, deactivate, remove) take effect on the next [`step`](Self::step).
 /// A steady cycle does not allocate, and neither does a cycle whose sizes were seen before.
+///
+/// Every command carries the wall time of the cycle's two parts, measured with [`std::time::Instant`]:
+/// [`fill_time`](Command::fill_time) (state checks, counting pass, every fixture's `update_data` and the
+/// checks of its rows) and [`solve_time`](Command::solve_time) (the optimizer's solve), each zero when the
+/// cycle stopped before that part.
 ///
 /// ```
 /// use nalgebra::{DMatrix, DVector};
@@ -342,6 +348,11 @@ impl Controller {
     }
 
     /// Runs one cycle of period `dt` seconds and returns its command (see the type's docs).
+    ///
+    /// The two parts of the cycle are timed apart with [`Instant`] (no allocation): the command's
+    /// [`fill_time`](Command::fill_time) covers the state checks, the counting pass and every fixture's
+    /// `update_data` with the checks of its rows; its [`solve_time`](Command::solve_time) covers the
+    /// optimizer's solve. Each is zero when the cycle stopped before that part.
     pub fn step(&mut self, dt: f64) -> &Command {
         let Controller {
             optimizer,
@@ -357,6 +368,8 @@ impl Controller {
         command.report.conflicts.clear();
         command.objective = 0.0;
         command.iterations = 0;
+        command.fill_time = Duration::ZERO;
+        command.solve_time = Duration::ZERO;
         for e in fixtures.iter_mut() {
             e.slot.in_cycle = false;
         }
@@ -364,9 +377,14 @@ impl Controller {
             command.stop(CycleStatus::InvalidPeriod);
             return command;
         }
-        if let Err(outcome) = run_cycle(
+        let fill_start = Instant::now();
+        let filled = fill_tableau(
             optimizer, state, *mode, dt, fixtures, command, layout, dirty,
-        ) {
+        );
+        command.fill_time = fill_start.elapsed();
+        if let Err(outcome) =
+            filled.and_then(|()| solve_tableau(optimizer, fixtures, command, dirty))
+        {
             command.stop(outcome);
         }
         command
@@ -473,8 +491,9 @@ fn fixture_failed(e: &Entry, error: Error) -> CycleStatus {
     }
 }
 
-/// The cycle proper; `Err` carries the outcome of a safe stop.
-fn run_cycle(
+/// The first part of the cycle: check the state, count, allocate and fill the tableau. `Err` carries the
+/// outcome of a safe stop.
+fn fill_tableau(
     optimizer: &mut ControlOptimizer,
     state: &mut State,
     mode: Mode,
@@ -566,11 +585,24 @@ fn run_cycle(
             return Err(fixture_failed(e, err));
         }
     }
-    // Solve.
+    Ok(())
+}
+
+/// The second part of the cycle: solve the filled tableau (timed into the command's `solve_time`) and turn
+/// the solution into the command. `Err` carries the outcome of a safe stop.
+fn solve_tableau(
+    optimizer: &mut ControlOptimizer,
+    fixtures: &[Entry],
+    command: &mut Command,
+    dirty: &mut bool,
+) -> Result<(), CycleStatus> {
     let n = optimizer.num_vars();
     // A panic inside the solver (a bug) must not take the robot down with it: stop safely and start the
     // next solve cold.
-    match catch_unwind(AssertUnwindSafe(|| optimizer.solve().map(|_| ()))) {
+    let solve_start = Instant::now();
+    let solved = catch_unwind(AssertUnwindSafe(|| optimizer.solve().map(|_| ())));
+    command.solve_time = solve_start.elapsed();
+    match solved {
         Ok(Ok(())) => {}
         Ok(Err(err)) => return Err(CycleStatus::OptimizerMisuse(err)),
         Err(_) => {
