@@ -7,7 +7,7 @@
 //! - [`robot`]: URDF -> forward kinematics and the geometric Jacobian, into caller storage.
 //! - [`scenario`]: the JSON scenario files (`examples/scenarios/*.json`).
 //! - [`build`]: scenario constraints -> the fixture library's fixtures, added to a controller.
-//! - [`sim`]: the loop; [`boundary`]: the boundaries measured independently of the fixtures' rows.
+//! - [`sim`]: the loop ([`Simulation`]: one cycle at a time, for benchmarks); [`boundary`]: the boundaries measured independently of the fixtures' rows.
 //! - [`report`]: the table, the CSV log, the SVG plots, the JSON summary.
 
 pub mod boundary;
@@ -23,4 +23,4 @@ pub use error::Error;
 pub use report::Summary;
 pub use robot::Robot;
 pub use scenario::Scenario;
-pub use sim::{RunOptions, RunResult, run_scenario};
+pub use sim::{RunOptions, RunResult, Simulation, run_scenario};

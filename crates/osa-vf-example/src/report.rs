@@ -8,7 +8,7 @@ use plotters::prelude::*;
 use serde::Serialize;
 
 use crate::Error;
-use crate::sim::RunResult;
+use crate::sim::{CycleRecord, RunResult};
 
 /// The numbers of one run.
 #[derive(Debug, Clone, Serialize)]
@@ -39,6 +39,18 @@ pub struct Summary {
     pub step_us_p99: f64,
     /// Maximum.
     pub step_us_max: f64,
+    /// Time per cycle in the fill part of the step (us, `Command::fill_time`): median.
+    pub fill_us_p50: f64,
+    /// 99th percentile.
+    pub fill_us_p99: f64,
+    /// Maximum.
+    pub fill_us_max: f64,
+    /// Time per cycle in the solve (us, `Command::solve_time`; 0 for a cycle that failed before it): median.
+    pub solve_us_p50: f64,
+    /// 99th percentile.
+    pub solve_us_p99: f64,
+    /// Maximum.
+    pub solve_us_max: f64,
     /// Mean solver iterations per cycle.
     pub iterations_mean: f64,
     /// Most solver iterations in a cycle.
@@ -60,8 +72,14 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 impl Summary {
     /// Computes the summary of a run.
     pub fn of(r: &RunResult) -> Summary {
-        let mut times: Vec<f64> = r.records.iter().map(|c| c.step_us).collect();
-        times.sort_by(f64::total_cmp);
+        let sorted = |f: fn(&CycleRecord) -> f64| {
+            let mut v: Vec<f64> = r.records.iter().map(f).collect();
+            v.sort_by(f64::total_cmp);
+            v
+        };
+        let times = sorted(|c| c.step_us);
+        let fill = sorted(|c| c.fill_us);
+        let solve = sorted(|c| c.solve_us);
         let judged: Vec<f64> = r
             .records
             .iter()
@@ -97,6 +115,12 @@ impl Summary {
             step_us_p50: percentile(&times, 0.5),
             step_us_p99: percentile(&times, 0.99),
             step_us_max: times.last().copied().unwrap_or(0.0),
+            fill_us_p50: percentile(&fill, 0.5),
+            fill_us_p99: percentile(&fill, 0.99),
+            fill_us_max: fill.last().copied().unwrap_or(0.0),
+            solve_us_p50: percentile(&solve, 0.5),
+            solve_us_p99: percentile(&solve, 0.99),
+            solve_us_max: solve.last().copied().unwrap_or(0.0),
             iterations_mean: r.records.iter().map(|c| c.iterations as f64).sum::<f64>() / n,
             iterations_max: r.records.iter().map(|c| c.iterations).max().unwrap_or(0),
             statuses,
@@ -123,13 +147,14 @@ pub fn table(summaries: &[Summary]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<18} {:>6} {:>6} {:>22} {:>24} {:>26} {:>10}  statuses",
+        "{:<18} {:>6} {:>6} {:>22} {:>24} {:>26} {:>18} {:>10}  statuses",
         "scenario",
         "cycles",
         "failed",
         "tracking rms / max",
         "worst violation",
         "step us p50 / p99 / max",
+        "fill / solve p50",
         "iters avg/max"
     );
     for m in summaries {
@@ -149,7 +174,7 @@ pub fn table(summaries: &[Summary]) -> String {
             .collect();
         let _ = writeln!(
             s,
-            "{:<18} {:>6} {:>6} {:>22} {:>24} {:>26} {:>10}  {}",
+            "{:<18} {:>6} {:>6} {:>22} {:>24} {:>26} {:>18} {:>10}  {}",
             m.name,
             m.cycles,
             m.failed_cycles,
@@ -159,6 +184,7 @@ pub fn table(summaries: &[Summary]) -> String {
                 "{:.1} / {:.1} / {:.1}",
                 m.step_us_p50, m.step_us_p99, m.step_us_max
             ),
+            format!("{:.1} / {:.1}", m.fill_us_p50, m.solve_us_p50),
             format!("{:.1}/{}", m.iterations_mean, m.iterations_max),
             statuses.join(", ")
         );
@@ -192,8 +218,8 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
 /// Writes the CSV log of every cycle to `dir/NAME.csv` and returns the path.
 pub fn write_csv(r: &RunResult, dir: &Path) -> Result<PathBuf, Error> {
     let path = dir.join(format!("{}.csv", r.name));
-    let mut s = String::with_capacity(r.records.len() * 160);
-    s.push_str("cycle,t,status,iterations,step_us,tool_x,tool_y,tool_z,target_x,target_y,target_z,tracking_error,fx,fy,fz");
+    let mut s = String::with_capacity(r.records.len() * 176);
+    s.push_str("cycle,t,status,iterations,step_us,fill_us,solve_us,tool_x,tool_y,tool_z,target_x,target_y,target_z,tracking_error,fx,fy,fz");
     for b in &r.boundaries {
         let _ = write!(s, ",dist_{b}");
     }
@@ -202,11 +228,13 @@ pub fn write_csv(r: &RunResult, dir: &Path) -> Result<PathBuf, Error> {
         let g = c.target.unwrap_or([f64::NAN; 3]);
         let _ = write!(
             s,
-            "{k},{:.4},{},{},{:.2},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{:.3},{:.3},{:.3}",
+            "{k},{:.4},{},{},{:.2},{:.2},{:.2},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{:.3},{:.3},{:.3}",
             c.t,
             c.status,
             c.iterations,
             c.step_us,
+            c.fill_us,
+            c.solve_us,
             c.tool[0],
             c.tool[1],
             c.tool[2],

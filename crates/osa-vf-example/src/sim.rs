@@ -4,12 +4,13 @@
 //! One cycle at time t = k dt:
 //! 1. the target kinematics is set to the target path at t, the force sensor to the hand spring's force;
 //! 2. the boundary distances and the tracking error are measured on the current state;
-//! 3. `controller.step(dt)` fills and solves the tableau (the only part that is timed);
+//! 3. `controller.step(dt)` fills and solves the tableau (the only part that is timed: the whole step, and
+//!    the command's own fill and solve times);
 //! 4. the command is applied: dq = x (increment mode) or x dt (velocity mode), q += dq, q' = dq / dt; a
 //!    failed cycle's command is x = 0, so the arm holds still;
 //! 5. forward kinematics and the Jacobian of the flange are recomputed in place, then the offsets (the tool).
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use nmr_control_optimizer::{BackendKind, Settings};
@@ -53,6 +54,10 @@ pub struct CycleRecord {
     pub iterations: usize,
     /// Time spent in `Controller::step` (fill + solve), in microseconds.
     pub step_us: f64,
+    /// Of which the fill part (state checks, every fixture's rows and their checks; `Command::fill_time`).
+    pub fill_us: f64,
+    /// Of which the solve (`Command::solve_time`; 0 when the cycle failed before solving).
+    pub solve_us: f64,
 }
 
 /// A failed cycle, for the failure report.
@@ -186,10 +191,252 @@ fn set_q(
     Ok(())
 }
 
+/// One simulated arm under its scenario's controller, a cycle at a time: the loop of [`run_scenario`]
+/// without the records, for benchmarks and for callers that drive the cycles themselves.
+///
+/// A cycle is [`set_inputs`](Self::set_inputs) (the operator's target and hand at the current time),
+/// [`step`](Self::step) (`Controller::step`, timed) and [`apply`](Self::apply) (q += dq, forward kinematics,
+/// next cycle); [`advance`](Self::advance) runs whole cycles. After set-up a cycle does not allocate.
+pub struct Simulation<'a> {
+    scenario: &'a Scenario,
+    robot: Robot,
+    controller: Controller,
+    ids: Ids,
+    mode: Mode,
+    tool_rotation: UnitQuaternion<f64>,
+    q: Vec<f64>,
+    qdot: Vec<f64>,
+    dq: Vec<f64>,
+    cycle: usize,
+}
+
+/// What the operator does in one cycle ([`Simulation::set_inputs`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Inputs {
+    /// The tool's frame at the start of the cycle.
+    pub tool: Isometry3<f64>,
+    /// The target point, if the scenario has a target path.
+    pub target: Option<[f64; 3]>,
+    /// The hand point, if the scenario has a hand.
+    pub hand: Option<[f64; 3]>,
+    /// The hand spring's force (fx, fy, fz) on the force sensor.
+    pub force: [f64; 3],
+}
+
+/// The joints and the cycle of a [`Simulation`], to [`restore`](Simulation::restore) later.
+#[derive(Debug, Clone)]
+pub struct Snapshot {
+    cycle: usize,
+    q: Vec<f64>,
+    qdot: Vec<f64>,
+}
+
+impl Snapshot {
+    /// The cycle it was taken at.
+    pub fn cycle(&self) -> usize {
+        self.cycle
+    }
+}
+
+impl<'a> Simulation<'a> {
+    /// The Panda at the scenario's initial posture under the scenario's controller (its fixtures added as
+    /// [`build::add_fixtures`](crate::build::add_fixtures) does), at cycle 0.
+    pub fn new(scenario: &'a Scenario, options: &RunOptions) -> Result<Self, Error> {
+        let robot = Robot::panda();
+        let n = robot.dof();
+        if scenario.initial_q.len() != n {
+            return Err(Error::Scenario {
+                scenario: scenario.name.clone(),
+                fixture: None,
+                field: Some("initial_q".into()),
+                message: format!(
+                    "expected {n} joint positions, found {}",
+                    scenario.initial_q.len()
+                ),
+            });
+        }
+        let mode = match scenario.mode {
+            ModeSpec::Increment => Mode::JointIncrement,
+            ModeSpec::Velocity => Mode::JointVelocity,
+        };
+        let (mut state, ids) = build_state(scenario, &robot)?;
+        let q = scenario.initial_q.clone();
+        let qdot = vec![0.0; n];
+        set_q(&mut state, &ids, &robot, &q, &qdot)?;
+        let tool_rotation = state.kinematics(ids.tool).frame.rotation;
+        let mut settings = Settings::default();
+        if let Some(b) = options.backend {
+            settings.backend = b;
+        }
+        let mut controller = Controller::with_settings(n, mode, state, settings)?;
+        crate::build::add_fixtures(&mut controller, scenario, &robot)?;
+        Ok(Simulation {
+            scenario,
+            robot,
+            controller,
+            ids,
+            mode,
+            tool_rotation,
+            q,
+            qdot,
+            dq: vec![0.0; n],
+            cycle: 0,
+        })
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &'a Scenario {
+        self.scenario
+    }
+
+    /// The robot.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// The controller (its state, its fixtures, its last command).
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// The controller, mutably.
+    pub fn controller_mut(&mut self) -> &mut Controller {
+        &mut self.controller
+    }
+
+    /// The cycle about to run (k: the cycle's time is k dt).
+    pub fn cycle(&self) -> usize {
+        self.cycle
+    }
+
+    /// The joint positions.
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
+
+    /// The joint velocities (the last increment over dt).
+    pub fn qdot(&self) -> &[f64] {
+        &self.qdot
+    }
+
+    /// Step 1 of a cycle: sets the target kinematics to the target path and the force sensor to the hand
+    /// spring's force at the current cycle's time, and returns what was set.
+    pub fn set_inputs(&mut self) -> Inputs {
+        let t = self.cycle as f64 * self.scenario.dt;
+        let state = self.controller.state_mut();
+        let tool = state.kinematics(self.ids.tool).frame;
+        let p = tool.translation.vector;
+        let target = self.scenario.target.as_ref().map(|path| path.at(t));
+        if let Some(pt) = target {
+            let tk = state.kinematics_mut(self.ids.target);
+            tk.frame =
+                Isometry3::from_parts(Translation3::new(pt[0], pt[1], pt[2]), self.tool_rotation);
+        }
+        let mut force = [0.0; 3];
+        let hand = self.scenario.hand.as_ref().map(|h| {
+            let hp = h.path.at(t);
+            let mut f = (Vector3::new(hp[0], hp[1], hp[2]) - p) * h.stiffness;
+            if f.norm() > h.max_force {
+                f *= h.max_force / f.norm();
+            }
+            force = [f.x, f.y, f.z];
+            hp
+        });
+        state
+            .sensor_mut(self.ids.force)
+            .set_values(&[force[0], force[1], force[2], 0.0, 0.0, 0.0]);
+        Inputs {
+            tool,
+            target,
+            hand,
+            force,
+        }
+    }
+
+    /// Step 3 of a cycle: `Controller::step(dt)` (fill and solve), timed; returns its wall time. The command
+    /// is [`controller().command()`](Controller::command) (with its own fill and solve times).
+    pub fn step(&mut self) -> Duration {
+        let dt = self.scenario.dt;
+        let start = Instant::now();
+        let command = self.controller.step(dt);
+        let elapsed = start.elapsed();
+        let scale = match self.mode {
+            Mode::JointIncrement => 1.0,
+            Mode::JointVelocity => dt,
+        };
+        for (d, x) in self.dq.iter_mut().zip(command.x()) {
+            *d = x * scale;
+        }
+        elapsed
+    }
+
+    /// Steps 4 and 5 of a cycle: applies the last command (q += dq, q' = dq / dt; a safe stop's dq is 0),
+    /// recomputes the flange's kinematics and the tool's, and moves on to the next cycle.
+    pub fn apply(&mut self) -> Result<(), Error> {
+        let dt = self.scenario.dt;
+        for j in 0..self.q.len() {
+            self.q[j] += self.dq[j];
+            self.qdot[j] = self.dq[j] / dt;
+        }
+        set_q(
+            self.controller.state_mut(),
+            &self.ids,
+            &self.robot,
+            &self.q,
+            &self.qdot,
+        )?;
+        self.cycle += 1;
+        Ok(())
+    }
+
+    /// Runs `cycles` whole cycles (inputs, step, apply).
+    pub fn advance(&mut self, cycles: usize) -> Result<(), Error> {
+        for _ in 0..cycles {
+            self.set_inputs();
+            self.step();
+            self.apply()?;
+        }
+        Ok(())
+    }
+
+    /// The current joints and cycle.
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            cycle: self.cycle,
+            q: self.q.clone(),
+            qdot: self.qdot.clone(),
+        }
+    }
+
+    /// Goes back to a snapshot's joints and cycle (the kinematics recomputed; the controller, its fixtures
+    /// and the solver's warm start stay as they are).
+    pub fn restore(&mut self, snapshot: &Snapshot) -> Result<(), Error> {
+        self.q.copy_from_slice(&snapshot.q);
+        self.qdot.copy_from_slice(&snapshot.qdot);
+        self.cycle = snapshot.cycle;
+        set_q(
+            self.controller.state_mut(),
+            &self.ids,
+            &self.robot,
+            &self.q,
+            &self.qdot,
+        )
+    }
+
+    /// The joint positions, consuming the simulation.
+    pub fn into_q(self) -> Vec<f64> {
+        self.q
+    }
+}
+
 /// Runs a scenario headless and returns every cycle's record. Set-up errors (a fixture the library
 /// rejects, a name that does not resolve) are `Err`; a cycle that fails is recorded, not an error.
 pub fn run_scenario(scenario: &Scenario, options: &RunOptions) -> Result<RunResult, Error> {
     run_scenario_with_progress(scenario, options, |_, _| {})
+}
+
+fn us(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e6
 }
 
 /// [`run_scenario`], calling `progress(cycle, cycles)` every 100 cycles.
@@ -198,38 +445,10 @@ pub fn run_scenario_with_progress(
     options: &RunOptions,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<RunResult, Error> {
-    let robot = Robot::panda();
-    let n = robot.dof();
-    if scenario.initial_q.len() != n {
-        return Err(Error::Scenario {
-            scenario: scenario.name.clone(),
-            fixture: None,
-            field: Some("initial_q".into()),
-            message: format!(
-                "expected {n} joint positions, found {}",
-                scenario.initial_q.len()
-            ),
-        });
-    }
+    let mut sim = Simulation::new(scenario, options)?;
     let cycles = options.cycles.unwrap_or(scenario.cycles);
     let dt = scenario.dt;
-    let mode = match scenario.mode {
-        ModeSpec::Increment => Mode::JointIncrement,
-        ModeSpec::Velocity => Mode::JointVelocity,
-    };
-    let (mut state, ids) = build_state(scenario, &robot)?;
-    let mut q = scenario.initial_q.clone();
-    let mut qdot = vec![0.0; n];
-    set_q(&mut state, &ids, &robot, &q, &qdot)?;
-    let tool_rotation = state.kinematics(ids.tool).frame.rotation;
-    let mut settings = Settings::default();
-    if let Some(b) = options.backend {
-        settings.backend = b;
-    }
-    let mut controller = Controller::with_settings(n, mode, state, settings)?;
-    crate::build::add_fixtures(&mut controller, scenario, &robot)?;
-
-    let boundaries = Boundary::of(scenario, &robot);
+    let boundaries = Boundary::of(scenario, sim.robot());
     let nb = boundaries.len();
     let settle_cycles = (scenario.expect.settle / dt).round() as usize;
     let mut admissible_for = 0usize;
@@ -246,36 +465,19 @@ pub fn run_scenario_with_progress(
         named_fixtures: Vec::new(),
         final_q: Vec::new(),
     };
-    let mut dq = vec![0.0; n];
     for k in 0..cycles {
         let t = k as f64 * dt;
-        let state = controller.state_mut();
-        let tool = state.kinematics(ids.tool).frame;
-        let p = tool.translation.vector;
         // The operator: target and hand.
-        let target = scenario.target.as_ref().map(|path| path.at(t));
-        if let Some(pt) = target {
-            let tk = state.kinematics_mut(ids.target);
-            tk.frame = Isometry3::from_parts(Translation3::new(pt[0], pt[1], pt[2]), tool_rotation);
-        }
-        let mut force = [0.0; 3];
-        let hand = scenario.hand.as_ref().map(|h| {
-            let hp = h.path.at(t);
-            let mut f = (Vector3::new(hp[0], hp[1], hp[2]) - p) * h.stiffness;
-            if f.norm() > h.max_force {
-                f *= h.max_force / f.norm();
-            }
-            force = [f.x, f.y, f.z];
-            hp
-        });
-        state
-            .sensor_mut(ids.force)
-            .set_values(&[force[0], force[1], force[2], 0.0, 0.0, 0.0]);
+        let inputs = sim.set_inputs();
+        let tool = inputs.tool;
+        let p = tool.translation.vector;
         // Measure.
         for b in &boundaries {
-            result.distances.push(b.distance(&tool, &q, &qdot));
+            result
+                .distances
+                .push(b.distance(&tool, sim.q(), sim.qdot()));
         }
-        let goal = target.or(hand);
+        let goal = inputs.target.or(inputs.hand);
         let (tracking_error, judged) = match goal {
             Some(g) => {
                 let g = Vector3::new(g[0], g[1], g[2]);
@@ -289,17 +491,9 @@ pub fn run_scenario_with_progress(
             None => (0.0, false),
         };
         // Fill and solve.
-        let start = Instant::now();
-        let command = controller.step(dt);
-        let step_us = start.elapsed().as_secs_f64() * 1e6;
+        let step_time = sim.step();
+        let command = sim.controller().command();
         let status = status_label(command.outcome());
-        let scale = match mode {
-            Mode::JointIncrement => 1.0,
-            Mode::JointVelocity => dt,
-        };
-        for (d, x) in dq.iter_mut().zip(command.x()) {
-            *d = x * scale;
-        }
         if !command.outcome().is_ok() {
             result.failed_cycles += 1;
             // Allocates only for a name not seen before and for the first few failures.
@@ -329,22 +523,20 @@ pub fn run_scenario_with_progress(
             target: goal,
             tracking_error,
             judged,
-            force,
+            force: inputs.force,
             status,
             iterations: command.iterations(),
-            step_us,
+            step_us: us(step_time),
+            fill_us: us(command.fill_time()),
+            solve_us: us(command.solve_time()),
         });
         // Apply.
-        for j in 0..n {
-            q[j] += dq[j];
-            qdot[j] = dq[j] / dt;
-        }
-        set_q(controller.state_mut(), &ids, &robot, &q, &qdot)?;
+        sim.apply()?;
         if k % 100 == 0 {
             progress(k, cycles);
         }
     }
     progress(cycles, cycles);
-    result.final_q = q;
+    result.final_q = sim.into_q();
     Ok(result)
 }

@@ -148,3 +148,38 @@ fn a_parameter_the_library_rejects_names_the_fixture() {
         other => panic!("expected a scenario error, got {other:?}"),
     }
 }
+
+/// The cycle-at-a-time `Simulation` is the loop `run_scenario` runs, and every record's fill and solve
+/// times lie within its step time (the controller times them inside `step`).
+#[test]
+fn the_simulation_is_the_loop_of_run_scenario_and_times_nest() {
+    use osa_vf_example::Simulation;
+    let s = Scenario::load("teleoperation").unwrap();
+    let options = RunOptions {
+        cycles: Some(600),
+        ..RunOptions::default()
+    };
+    let r = run_scenario(&s, &options).unwrap();
+    let mut sim = Simulation::new(&s, &options).unwrap();
+    sim.advance(300).unwrap();
+    let snapshot = sim.snapshot();
+    sim.advance(300).unwrap();
+    assert_eq!(sim.cycle(), 600);
+    assert_eq!(sim.q(), &r.final_q[..]);
+    sim.restore(&snapshot).unwrap();
+    assert_eq!(sim.cycle(), 300);
+    sim.advance(300).unwrap();
+    // The solver's warm start is not restored: the same optimum, up to rounding.
+    assert!(
+        sim.q()
+            .iter()
+            .zip(&r.final_q)
+            .all(|(a, b)| (a - b).abs() < 1e-12)
+    );
+    for c in &r.records {
+        assert!(c.status == "OK", "{}", c.status);
+        assert!(c.fill_us > 0.0 && c.solve_us > 0.0, "{c:?}");
+        // The parts are measured inside the step's interval.
+        assert!(c.fill_us + c.solve_us <= c.step_us, "{c:?}");
+    }
+}
