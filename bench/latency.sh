@@ -65,11 +65,13 @@ print(f"iterations: worst {it[worst]} (cycle {worst}), mean {out['iterations_mea
 print(f"bound: Settings::max_iterations = {max_iterations}: a solve makes at most {max_iterations} "
       f"active-set changes (adds or drops), each one O(n^2) factor update plus a pricing pass over the rows")
 if per_it:
-    out.update({"solve_us_per_iteration_p50": pct(per_it, 0.5), "solve_us_per_iteration_max": per_it[-1]})
+    out.update({"solve_us_per_iteration_p50": pct(per_it, 0.5), "solve_us_per_iteration_p99": pct(per_it, 0.99),
+                "solve_us_per_iteration_max": per_it[-1]})
     print(f"per iteration (solve_us / iterations over those {len(changed)} cycles, fixed cost of the solve "
-          f"included): p50 {pct(per_it, 0.5):.2f} us, max {per_it[-1]:.2f} us; "
+          f"included): p50 {pct(per_it, 0.5):.2f} us, p99 {pct(per_it, 0.99):.2f} us, max {per_it[-1]:.2f} us; "
+          f"{max_iterations} x p99 = {max_iterations * pct(per_it, 0.99) / 1000:.2f} ms, "
           f"{max_iterations} x max = {max_iterations * per_it[-1] / 1000:.1f} ms "
-          f"(an over-estimate: the fixed cost and any preemption are counted in every iteration)")
+          f"(over-estimates: the fixed cost, and in the max any preemption, are counted in every iteration)")
     still = sorted(solve[i] for i in range(n) if it[i] == 0 and rows[i]["status"] == "OK")
     if still:
         base = pct(still, 0.5)
