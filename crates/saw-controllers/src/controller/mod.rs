@@ -419,12 +419,38 @@ fn check_reads(state: &State, reads: Reads<'_>) -> Result<(), Error> {
     Ok(())
 }
 
+/// Whether every entry of the view is finite, by contiguous columns: v * 0 is 0 for a finite v and NaN
+/// otherwise, so one branch-free pass decides (element indexing through the view costs more than the check).
+fn view_is_finite(m: faer::MatRef<'_, f64>) -> bool {
+    let mut acc = 0.0;
+    for j in 0..m.ncols() {
+        let col = m.col(j);
+        match col.try_as_col_major() {
+            Some(c) => {
+                for v in c.as_slice() {
+                    acc += v * 0.0;
+                }
+            }
+            None => {
+                for i in 0..col.nrows() {
+                    acc += col[i] * 0.0;
+                }
+            }
+        }
+    }
+    acc == 0.0
+}
+
 /// Checks the rows of one part of a block.
 fn check_rows(part: &'static str, rows: &nmr_control_optimizer::Rows<'_>) -> Result<(), Error> {
     let x = rows.x.as_ref();
     let s = rows.slack.as_ref();
     let rhs = rows.rhs.as_ref();
     let (n, k) = (x.ncols(), s.ncols());
+    if view_is_finite(x) && view_is_finite(s) && view_is_finite(rhs.as_mat()) {
+        return Ok(());
+    }
+    // Something is not finite: find the first entry in row order.
     for i in 0..rhs.nrows() {
         for j in 0..n {
             if !x[(i, j)].is_finite() {
