@@ -152,11 +152,20 @@ fn bench_group(crit: &mut Criterion, name: &str, problems: &[Problem]) {
     g.throughput(Throughput::Elements(problems.len() as u64));
     let mut out = Solution::default();
 
-    let mut cold = Solver::new(settings(BackendKind::ActiveSet, false)).unwrap();
+    // One solver per problem in both native groups (as one controller per robot would have), so that cold and
+    // warm have the same workspaces in cache: with one shared cold solver against one warm solver per
+    // problem, the warm group paid for three workspaces' cache misses and looked slower than cold.
+    let mut cold: Vec<Solver> = problems
+        .iter()
+        .map(|_| Solver::new(settings(BackendKind::ActiveSet, false)).unwrap())
+        .collect();
+    let mut flip_cold = false;
     g.bench_function(BenchmarkId::new("native", "cold"), |b| {
         b.iter(|| {
-            for p in problems {
-                cold.solve(p.as_ref(), &mut out).unwrap();
+            flip_cold = !flip_cold;
+            for (k, s) in cold.iter_mut().enumerate() {
+                let p = if flip_cold { &copies[k] } else { &problems[k] };
+                s.solve(p.as_ref(), &mut out).unwrap();
             }
         })
     });
