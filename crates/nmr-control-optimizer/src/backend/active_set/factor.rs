@@ -32,10 +32,39 @@ pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
             last -= 1;
         }
         let v = &col[..last];
-        // Two columns per sweep: v is loaded once for both, and the loop overhead of these short columns
-        // (m - k entries) is halved.
+        // Four columns per sweep (then two, then one): v is loaded once for all of them, and the loop overhead
+        // of these short columns (m - k entries) is shared.
         let rest = ncols - k - 1;
         let mut j = 0;
+        while j + 3 < rest {
+            let block = &mut tail[j * m..(j + 4) * m];
+            let (a, bcd) = block.split_at_mut(m);
+            let (b, cd) = bcd.split_at_mut(m);
+            let (c, d) = cd.split_at_mut(m);
+            let (c0, c1, c2, c3) = (
+                &mut a[k..k + last],
+                &mut b[k..k + last],
+                &mut c[k..k + last],
+                &mut d[k..k + last],
+            );
+            let (mut s0, mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0, 0.0);
+            for i in 0..last {
+                let vi = v[i];
+                s0 += vi * c0[i];
+                s1 += vi * c1[i];
+                s2 += vi * c2[i];
+                s3 += vi * c3[i];
+            }
+            let (t0, t1, t2, t3) = (scale * s0, scale * s1, scale * s2, scale * s3);
+            for i in 0..last {
+                let vi = v[i];
+                c0[i] -= t0 * vi;
+                c1[i] -= t1 * vi;
+                c2[i] -= t2 * vi;
+                c3[i] -= t3 * vi;
+            }
+            j += 4;
+        }
         while j + 1 < rest {
             let (a, b) = tail[j * m..(j + 2) * m].split_at_mut(m);
             let c0 = &mut a[k..k + last];

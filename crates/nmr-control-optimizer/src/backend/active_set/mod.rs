@@ -381,14 +381,12 @@ impl ActiveSetSolver {
         let (n, ma) = (self.n, self.ma);
         let mut best = None;
         let mut worst = 0.0;
-        // A x - b by columns: contiguous, vectorisable axpys instead of one short dot per row.
+        // A x - b by columns (four per sweep): contiguous, vectorisable updates instead of one short dot per row.
         let ares = &mut self.ares[..ma];
         for (r, b) in ares.iter_mut().zip(&self.bvec[..ma]) {
             *r = -b;
         }
-        for j in 0..n {
-            axpy(self.x[j], &self.acol[j * ma..j * ma + ma], ares);
-        }
+        gemv_acc(&self.acol, ma, n, 1.0, &self.x[..n], ares);
         if !self.a_checked {
             // A non-finite entry of A or b (or an x spoiled by one through a warm-started row) makes its
             // residual non-finite: inf * 0 is NaN, and NaN and inf propagate. The exact entry is found
