@@ -808,7 +808,9 @@ impl ActiveSetSolver {
         self.zk[..n].fill(0.0);
         let mut outcome;
         let mut pass = 0;
+        let mut prev_chg = 0.0;
         loop {
+            let iterations_before = self.iterations;
             self.unconstrained(rank_def);
             self.solve_eqp_dual_feasible();
             outcome = self.iterate(out);
@@ -820,6 +822,16 @@ impl ActiveSetSolver {
             if chg <= PASS_TOL * scale || chg == 0.0 || pass >= MAX_PASSES {
                 break;
             }
+            // On a fixed active face the passes contract linearly, rate rho estimated from two successive
+            // changes; the distance left to the limit is then at most rho / (1 - rho) times this change, and
+            // when that is already negligible the confirming pass is skipped.
+            if self.iterations == iterations_before && prev_chg > 0.0 {
+                let rho = chg / prev_chg;
+                if rho < 0.5 && chg * rho / (1.0 - rho) <= PASS_TOL * scale {
+                    break;
+                }
+            }
+            prev_chg = chg;
             self.zk[..n].copy_from_slice(&self.x[..n]);
         }
         (outcome, false)
