@@ -12,6 +12,13 @@ pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
     for k in 0..kmax {
         let (head, tail) = w.split_at_mut((k + 1) * m);
         let col = &mut head[k * m + k..k * m + m];
+        // The reflector's support ends at its last non-zero entry: structured C (block-diagonal two-arm
+        // problems, damping rows) has many exact zeros, and skipping them changes no result.
+        let mut last = col.len();
+        while last > 1 && col[last - 1] == 0.0 {
+            last -= 1;
+        }
+        let col = &mut col[..last];
         let alpha = norm2(col);
         if alpha == 0.0 {
             continue;
@@ -25,12 +32,6 @@ pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
             continue;
         }
         let scale = 2.0 / vtv;
-        // The reflector's support ends at its last non-zero entry: structured C (block-diagonal two-arm
-        // problems, damping rows) has many exact zeros, and skipping them changes no result.
-        let mut last = col.len();
-        while last > 1 && col[last - 1] == 0.0 {
-            last -= 1;
-        }
         let v = &col[..last];
         // Four columns per sweep (then two, then one): v is loaded once for all of them, and the loop overhead
         // of these short columns (m - k entries) is shared.
@@ -88,10 +89,8 @@ pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
                 axpy(-t, v, cj);
             }
         }
+        // R_kk; the entries below it keep the reflector (scratch: R is read from the upper triangle only).
         col[0] = beta;
-        for v in col[1..].iter_mut() {
-            *v = 0.0;
-        }
     }
 }
 
