@@ -215,7 +215,9 @@ def run_sequence(seq, outdir, quick, with_python):
                 log("  rust-sequence %s: %s" % (name, p.stderr.strip()[:300]))
                 continue
             summaries[name] = {"us_median": s["us_median"], "us_p99": s["us_p99"], "us_max": s["us_max"],
-                               "steps": s["steps"], "worst_iterations": s.get("worst_iterations")}
+                               "steps": s["steps"], "worst_iterations": s.get("worst_iterations"),
+                               "us_median_in_place": s.get("us_median_in_place"),
+                               "us_p99_in_place": s.get("us_p99_in_place")}
             step_files[name] = out
     else:
         log("  %s missing: ours not run on the sequence" % RUST_SEQ)
@@ -440,6 +442,12 @@ def main():
             "%s p50 %s p99 %s max %s" % (k, fmt_us(v["us_median"]), fmt_us(v["us_p99"]), fmt_us(v["us_max"]))
             for k, v in seq_sum.items()))
         lines.append("")
+        in_place = ["%s p50 %s p99 %s" % (k, fmt_us(v["us_median_in_place"]), fmt_us(v["us_p99_in_place"]))
+                    for k, v in seq_sum.items() if v.get("us_median_in_place") is not None]
+        if in_place:
+            lines.append("Ours with each step first copied (outside the timer) into one reused problem, as a "
+                         "controller reuses its tableau, so the solve reads cached data (us): " + "; ".join(in_place))
+            lines.append("")
     lines.append("Python wall time per solve (perf_counter around the call, wrapper included), us: " + "; ".join(
         "%s: %s" % (row["family"], ", ".join("%s %s" % (col, fmt_us(row[col]["us_wall"]))
                                              for col in PY_SOLVERS if row.get(col)))

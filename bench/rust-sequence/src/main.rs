@@ -11,7 +11,9 @@
 //! the previous active set (the warm start; `--cold` switches it off and forgets it before every solve).
 //! Only the solve is timed (`Instant` around `Solver::solve`; parsing happens before). Prints one JSON summary
 //! line (median, p99, p99.9, max and mean microseconds per solve, the worst iteration count, the number of
-//! solves that were not optimal); `--out` writes every step's status, x and iterations in the format of
+//! solves that were not optimal; and `us_median_in_place` / `us_p99_in_place`: the same steps solved again,
+//! each first copied outside the timer into one reused problem, as a controller's tableau is reused every
+//! cycle); `--out` writes every step's status, x and iterations in the format of
 //! bench/py_solve.py, for compare.py's agreement check.
 
 use std::time::Instant;
@@ -94,7 +96,7 @@ fn run() -> Result<(), String> {
         warm_start: !cold,
         ..Settings::default()
     };
-    let mut solver = Solver::new(settings).map_err(|e| e.to_string())?;
+    let mut solver = Solver::new(settings.clone()).map_err(|e| e.to_string())?;
     let mut solution = Solution::default();
     let mut times = Vec::with_capacity(problems.len());
     let mut steps = Vec::with_capacity(problems.len());
@@ -131,10 +133,30 @@ fn run() -> Result<(), String> {
         let doc = serde_json::json!({"solver": name, "steps": steps});
         std::fs::write(&out, doc.to_string()).map_err(|e| format!("{out}: {e}"))?;
     }
+    // The same steps again, each copied (outside the timer) into one reused problem first, as a controller's
+    // fixtures write every cycle's rows into the same tableau: the solve then reads data that is in cache,
+    // as in the loop, instead of one of 10 000 problems spread over 20 MB.
+    let mut solver = Solver::new(settings).map_err(|e| e.to_string())?;
+    let mut buf = problems[0].clone();
+    let mut in_place = Vec::with_capacity(problems.len());
+    for p in &problems {
+        if cold {
+            solver.forget_warm_start();
+        }
+        copy_into(&mut buf, p);
+        let t0 = Instant::now();
+        let r = solver.solve(buf.as_ref(), &mut solution);
+        let dt = t0.elapsed().as_secs_f64() * 1e6;
+        r.map_err(|e| e.to_string())?;
+        in_place.push(dt);
+    }
+    in_place.sort_by(f64::total_cmp);
     let mean = times.iter().sum::<f64>() / times.len() as f64;
     let mut sorted = times.clone();
     sorted.sort_by(f64::total_cmp);
     let summary = serde_json::json!({
+        "us_median_in_place": percentile(&in_place, 0.5),
+        "us_p99_in_place": percentile(&in_place, 0.99),
         "solver": name,
         "steps": times.len(),
         "us_median": percentile(&sorted, 0.5),
@@ -147,6 +169,26 @@ fn run() -> Result<(), String> {
     });
     println!("{summary}");
     Ok(())
+}
+
+/// Copies `src` into `dst` in place when the shapes agree (else clones: a shape change reallocates, as the
+/// tableau does).
+fn copy_into(dst: &mut Problem, src: &Problem) {
+    let same = dst.c.shape() == src.c.shape()
+        && dst.a.shape() == src.a.shape()
+        && dst.e.shape() == src.e.shape();
+    if !same {
+        *dst = src.clone();
+        return;
+    }
+    dst.c.copy_from(&src.c);
+    dst.d.copy_from(&src.d);
+    dst.a.copy_from(&src.a);
+    dst.b.copy_from(&src.b);
+    dst.e.copy_from(&src.e);
+    dst.f.copy_from(&src.f);
+    dst.lower.copy_from(&src.lower);
+    dst.upper.copy_from(&src.upper);
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
