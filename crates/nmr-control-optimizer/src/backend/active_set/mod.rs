@@ -449,8 +449,22 @@ impl ActiveSetSolver {
                 if refreshed {
                     return Outcome::Optimal;
                 }
-                // Recompute x from the factor to shed the drift of the incremental steps, then re-check.
+                // Recompute x from the factor to shed the drift of the incremental steps, then re-check,
+                // unless the refresh dropped nothing and moved x by at most a hundredth of the violation
+                // tolerance: |a . dx| <= ||a|| ||dx||, so no row or bound can then be violated by more than
+                // 1.01 times the tolerance the scan just accepted.
+                let before = self.iterations;
+                self.tmp2[..n].copy_from_slice(&self.x[..n]);
                 self.solve_eqp_dual_feasible();
+                if self.iterations == before {
+                    let mut d2 = 0.0;
+                    for (a, b) in self.x[..n].iter().zip(&self.tmp2[..n]) {
+                        d2 += (a - b) * (a - b);
+                    }
+                    if d2.sqrt() <= 0.01 * self.feas_tol {
+                        return Outcome::Optimal;
+                    }
+                }
                 refreshed = true;
                 continue;
             };
