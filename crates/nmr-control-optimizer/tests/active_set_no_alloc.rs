@@ -2,25 +2,37 @@
 //! watches repeated solves with slightly changed data.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use faer::{Col, Mat};
 use nmr_control_optimizer::{Problem, Settings, Solution, Solver, Status};
 
+/// Counts the allocations of the thread that turned counting on (the test harness's own thread may
+/// allocate at any time, e.g. to print the test's name, and must not be counted).
 struct Counting;
 
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn note() {
+    if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+    }
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        note();
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        note();
         unsafe { System.realloc(p, l, n) }
     }
 }
@@ -72,10 +84,12 @@ fn repeated_solves_do_not_allocate() {
         solver.solve(problems[0].as_ref(), &mut sol).unwrap();
         let before = ALLOCS.load(Ordering::SeqCst);
         let mut optimal = 0;
+        COUNTING.with(|c| c.set(true));
         for p in &problems {
             solver.solve(p.as_ref(), &mut sol).unwrap();
             optimal += usize::from(sol.status == Status::Optimal);
         }
+        COUNTING.with(|c| c.set(false));
         let after = ALLOCS.load(Ordering::SeqCst);
         assert_eq!(
             after - before,

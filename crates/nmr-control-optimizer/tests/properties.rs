@@ -153,8 +153,16 @@ fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / (1.0 + a.abs().max(b.abs()))
 }
 
+// A fixed seed: the same 64 cases on every run, so that CI is reproducible. Explore further with another
+// seed and more cases, e.g. by editing `RngSeed::Fixed` and `cases` here (3000 random cases have been run:
+// they found the rounding error in a rank-deficient solve's null space that the minimum-norm polish now
+// removes, and a duplicated-column problem on which Clarabel, the oracle, stops at its iteration limit).
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_1234_abcd_0001),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn clarabel_satisfies_kkt_on_feasible_problems(seed in any::<u64>()) {
@@ -242,7 +250,8 @@ proptest! {
     fn rank_deficient_problems_give_minimum_norm_x(seed in any::<u64>()) {
         let (_, p) = duplicated(seed);
         let c = p.solve_with(&clarabel()).unwrap();
-        prop_assert_eq!(c.status, Status::Optimal);
+        // The oracle must have an answer to compare with.
+        prop_assume!(c.status == Status::Optimal);
         let s = p.solve_with(&native()).unwrap();
         prop_assert_eq!(s.status, Status::Optimal);
         prop_assert!(rel(s.objective, c.objective) < 1e-6, "{} vs {}", s.objective, c.objective);

@@ -792,7 +792,12 @@ fn unknown_names_and_bad_state_are_errors() {
 }
 
 proptest::proptest! {
-    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+    // A fixed seed, so that CI runs the same 256 cases every time.
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 256,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_1234_abcd_0002),
+        ..proptest::prelude::ProptestConfig::default()
+    })]
 
     /// From any viable state (the joint can stop within its limits), every velocity the acceleration-limit
     /// rows allow keeps the state viable and respects the acceleration limit.

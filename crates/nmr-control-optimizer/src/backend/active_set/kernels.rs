@@ -107,7 +107,8 @@ pub fn givens(a: f64, b: f64) -> (f64, f64, f64) {
 }
 
 /// out[k] = col_k . v for the `ncols` columns of the column-major matrix `a` (leading dimension `ld`, rows
-/// `v.len()`), four columns per sweep so each entry of v is loaded once for four independent sums.
+/// `v.len()`), four columns per sweep (then two, then one) so each entry of v is loaded once for four
+/// independent sums.
 #[inline]
 pub fn gemv_t(a: &[f64], ld: usize, ncols: usize, v: &[f64], out: &mut [f64]) {
     let n = v.len();
@@ -131,14 +132,26 @@ pub fn gemv_t(a: &[f64], ld: usize, ncols: usize, v: &[f64], out: &mut [f64]) {
         out[k + 3] = s3;
         k += 4;
     }
-    while k < ncols {
+    if k + 2 <= ncols {
+        let c0 = &a[k * ld..k * ld + n];
+        let c1 = &a[(k + 1) * ld..(k + 1) * ld + n];
+        let (mut s0, mut s1) = (0.0, 0.0);
+        for i in 0..n {
+            s0 += c0[i] * v[i];
+            s1 += c1[i] * v[i];
+        }
+        out[k] = s0;
+        out[k + 1] = s1;
+        k += 2;
+    }
+    if k < ncols {
         out[k] = dot(&a[k * ld..k * ld + n], v);
-        k += 1;
     }
 }
 
 /// y += alpha sum_k coef[k] col_k over the `ncols` columns of the column-major matrix `a` (leading dimension `ld`,
-/// rows `y.len()`), four columns per sweep so each entry of y is loaded and stored once for four updates.
+/// rows `y.len()`), four columns per sweep (then two, then one) so each entry of y is loaded and stored once
+/// for four updates.
 #[inline]
 pub fn gemv_acc(a: &[f64], ld: usize, ncols: usize, alpha: f64, coef: &[f64], y: &mut [f64]) {
     let n = y.len();
@@ -159,8 +172,16 @@ pub fn gemv_acc(a: &[f64], ld: usize, ncols: usize, alpha: f64, coef: &[f64], y:
         }
         k += 4;
     }
-    while k < ncols {
+    if k + 2 <= ncols {
+        let c0 = &a[k * ld..k * ld + n];
+        let c1 = &a[(k + 1) * ld..(k + 1) * ld + n];
+        let (f0, f1) = (alpha * coef[k], alpha * coef[k + 1]);
+        for i in 0..n {
+            y[i] += f0 * c0[i] + f1 * c1[i];
+        }
+        k += 2;
+    }
+    if k < ncols {
         axpy(alpha * coef[k], &a[k * ld..k * ld + n], y);
-        k += 1;
     }
 }

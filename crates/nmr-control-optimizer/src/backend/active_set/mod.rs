@@ -75,8 +75,12 @@ pub struct ActiveSetSolver {
     mc: usize,
     /// [C | d] then its QR, mc x (n+1) column-major.
     qr: Vec<f64>,
-    /// R of C (n x n, column-major).
+    /// R of C (n x n, column-major), and its largest diagonal entry.
     r: Vec<f64>,
+    r_max: f64,
+    /// An orthonormal basis of the row space of [R; N_act^T] (n x n, column-major), for the minimum-norm
+    /// polish of a rank-deficient solve.
+    nb: Vec<f64>,
     /// The squared residual of the objective that no z reduces (||d||^2 - ||g||^2).
     rss: f64,
     /// Whether this solve's first pricing scan has checked A x - b for non-finite entries, and found one.
@@ -574,6 +578,7 @@ impl ActiveSetSolver {
             rmin = rmin.min(v);
         }
         let rank_def = n > 0 && (rmax == 0.0 || rmin <= s.rank_tolerance * rmax);
+        self.r_max = rmax;
         let eps = if rmax == 0.0 {
             1.0
         } else {
@@ -587,6 +592,7 @@ impl ActiveSetSolver {
             add_tikhonov(&mut self.re, n, eps, &mut self.tmp);
         }
         grow(&mut self.qm, n * n);
+        grow(&mut self.nb, n * n);
         grow(&mut self.ra, n * n);
 
         grow(&mut self.acol, ma * n);
@@ -848,7 +854,150 @@ impl ActiveSetSolver {
             prev_chg = chg;
             self.zk[..n].copy_from_slice(&self.x[..n]);
         }
+        if outcome == Outcome::Optimal && rank_def {
+            self.min_norm_polish();
+        }
         (outcome, false)
+    }
+
+    /// Writes the normal of constraint id into w (n).
+    fn normal_into(&self, id: usize, w: &mut [f64]) {
+        let (n, ma) = (self.n, self.ma);
+        if id < ma {
+            for (j, v) in w[..n].iter_mut().enumerate() {
+                *v = self.acol[j * ma + id];
+            }
+        } else if id < ma + 2 * n {
+            w[..n].fill(0.0);
+            if id < ma + n {
+                w[id - ma] = 1.0;
+            } else {
+                w[id - ma - n] = -1.0;
+            }
+        } else {
+            let i = id - ma - 2 * n;
+            w[..n].copy_from_slice(&self.erow[i * n..i * n + n]);
+        }
+    }
+
+    /// The last step of a rank-deficient solve: x <- its component in the row space of [R; N_act^T].
+    ///
+    /// Points that differ from x by a vector of null([R; N_act^T]) have the same objective and the same active
+    /// constraints, so the component of x in that null space is pure excess norm. The proximal passes remove it
+    /// in exact arithmetic, but a direction of curvature eps keeps the first pass's rounding error amplified
+    /// by 1/eps (seen: 2e-3 on duplicated columns with one objective row). The projection removes it outright.
+    /// It is kept only if it leaves the objective and every constraint as they were (within the tolerances).
+    fn min_norm_polish(&mut self) {
+        let n = self.n;
+        let q = self.active.len();
+        let tol_r = self.dep_tol * self.r_max;
+        let mut rank = 0;
+        // Orthonormal basis of span(rows of R, active normals): Gram-Schmidt, twice, dropping what is left
+        // below the rank tolerance (relative to R's scale for its rows, to the normal's norm for a normal).
+        for cand in 0..n + q {
+            if rank == n {
+                break;
+            }
+            let mut w = std::mem::take(&mut self.tmp);
+            let tol = if cand < n {
+                w[..n].fill(0.0);
+                for j in cand..n {
+                    w[j] = self.r[j * n + cand];
+                }
+                tol_r
+            } else {
+                self.normal_into(self.active[cand - n], &mut w);
+                self.dep_tol * norm2(&w[..n])
+            };
+            let n0 = norm2(&w[..n]);
+            if n0 > tol {
+                let mut nw = n0;
+                // Modified Gram-Schmidt; again when it cancelled most of w (Rutishauser's test).
+                for _ in 0..2 {
+                    for k in 0..rank {
+                        let bk = &self.nb[k * n..k * n + n];
+                        let c = dot(bk, &w[..n]);
+                        axpy(-c, bk, &mut w[..n]);
+                    }
+                    let before = nw;
+                    nw = norm2(&w[..n]);
+                    if nw >= 0.1 * before {
+                        break;
+                    }
+                }
+                if nw > tol {
+                    let inv = 1.0 / nw;
+                    for (o, v) in self.nb[rank * n..rank * n + n].iter_mut().zip(&w[..n]) {
+                        *o = v * inv;
+                    }
+                    rank += 1;
+                }
+            }
+            self.tmp = w;
+        }
+        if rank == n {
+            // [R; N_act^T] has full column rank: the optimum is unique and x is it.
+            return;
+        }
+        // x_mn = B B^T x, into zk (free after the passes).
+        gemv_t(&self.nb, n, rank, &self.x[..n], &mut self.rv[..rank]);
+        self.zk[..n].fill(0.0);
+        gemv_acc(&self.nb, n, rank, 1.0, &self.rv[..rank], &mut self.zk[..n]);
+        if norm2(&self.zk[..n]) >= norm2(&self.x[..n]) {
+            return;
+        }
+        // Same objective: ||R (x_mn - x)|| negligible against ||R x|| and ||g||.
+        self.tmp[..n].fill(0.0);
+        self.tmp2[..n].fill(0.0);
+        for j in 0..n {
+            let col = &self.r[j * n..j * n + j + 1];
+            axpy(self.zk[j] - self.x[j], col, &mut self.tmp[..j + 1]);
+            axpy(self.x[j], col, &mut self.tmp2[..j + 1]);
+        }
+        let scale = norm2(&self.tmp2[..n]).max(norm2(&self.g[..n]));
+        if norm2(&self.tmp[..n]) > PASS_TOL * scale {
+            return;
+        }
+        // Every constraint still holds: rows and bounds within the violation test, equalities as well.
+        let (ma, me) = (self.ma, self.me);
+        let ares = &mut self.ares[..ma];
+        for (r, b) in ares.iter_mut().zip(&self.bvec[..ma]) {
+            *r = -b;
+        }
+        gemv_acc(&self.acol, ma, n, 1.0, &self.zk[..n], ares);
+        for i in 0..ma {
+            let s = self.ares[i];
+            if s < 0.0 {
+                let mut nrm = self.anorm[i];
+                if nrm < 0.0 {
+                    let mut ss = 0.0;
+                    for j in 0..n {
+                        let v = self.acol[j * ma + i];
+                        ss += v * v;
+                    }
+                    nrm = ss.sqrt();
+                    self.anorm[i] = nrm;
+                }
+                if -s > self.feas_tol * (nrm + self.bvec[i].abs()) {
+                    return;
+                }
+            }
+        }
+        for j in 0..n {
+            let z = self.zk[j];
+            if self.lo[j] - z > self.feas_tol * (1.0 + self.lo[j].abs())
+                || z - self.hi[j] > self.feas_tol * (1.0 + self.hi[j].abs())
+            {
+                return;
+            }
+        }
+        for i in 0..me {
+            let r = dot(&self.erow[i * n..i * n + n], &self.zk[..n]) - self.fvec[i];
+            if r.abs() > self.feas_tol * (self.enorm[i] + self.fvec[i].abs()) {
+                return;
+            }
+        }
+        self.x[..n].copy_from_slice(&self.zk[..n]);
     }
 
     /// Replaces fvec by E z*, z* a least-squares solution of E z = f (proximal passes on
