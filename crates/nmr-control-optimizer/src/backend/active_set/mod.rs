@@ -943,7 +943,13 @@ impl ActiveSetSolver {
         gemv_t(&self.nb, n, rank, &self.x[..n], &mut self.rv[..rank]);
         self.zk[..n].fill(0.0);
         gemv_acc(&self.nb, n, rank, 1.0, &self.rv[..rank], &mut self.zk[..n]);
-        if norm2(&self.zk[..n]) >= norm2(&self.x[..n]) {
+        // Nothing to remove (the usual case: the passes already converged to the minimum-norm point), or the
+        // projection is no shorter: keep x without the checks below.
+        let mut moved = 0.0;
+        for (a, b) in self.zk[..n].iter().zip(&self.x[..n]) {
+            moved += (a - b) * (a - b);
+        }
+        if moved.sqrt() <= 0.01 * self.feas_tol || norm2(&self.zk[..n]) >= norm2(&self.x[..n]) {
             return;
         }
         // Same objective: ||R (x_mn - x)|| negligible against ||R x|| and ||g||.
