@@ -2,9 +2,6 @@
 //! allocator (per thread) around the filling passes of many cycles, with the state moving between cycles.
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use common::{ArmState, Q_HOME};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use nmr_control_optimizer::ControlOptimizer;
@@ -18,36 +15,13 @@ use saw_controllers::fixtures::sensor_compliance::SensorCompliance;
 use saw_controllers::fixtures::stay_on_axis::StayOnAxis;
 use saw_controllers::{Context, Fixture, Mode, SensorValue};
 
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
+#[path = "support/counting.rs"]
+mod counting;
 
-struct Counting;
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use counting::counted;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(|c| c.get())
-}
+static GLOBAL: counting::Counting = counting::Counting;
 
 /// The filling passes of one cycle (no solve: the solver's allocation is the optimizer's business).
 fn fill(opt: &mut ControlOptimizer, fixtures: &mut [Box<dyn Fixture>], ctx: &Context<'_>) {
@@ -116,7 +90,7 @@ fn filling_the_guidance_fixtures_does_not_allocate() {
             dt: 0.01,
         },
     );
-    let mut counted = 0;
+    let mut total = 0;
     for c in 0..20 {
         let mut q = Q_HOME;
         q[c % 7] += 0.01 * c as f64;
@@ -134,14 +108,11 @@ fn filling_the_guidance_fixtures_does_not_allocate() {
             mode,
             dt: 0.01,
         };
-        let before = allocations();
-        fill(&mut opt, &mut fixtures, &ctx);
-        counted += allocations() - before;
+        total += counted(|| fill(&mut opt, &mut fixtures, &ctx)).1;
         assert!(opt.objective_vector().iter().all(|v| v.is_finite()));
     }
-    assert_eq!(counted, 0, "allocations while filling");
+    assert_eq!(total, 0, "allocations while filling");
     // The counter works.
-    let before = allocations();
-    let v: Vec<f64> = (0..3).map(f64::from).collect();
-    assert!(allocations() > before && v.len() == 3);
+    let (v, n): (Vec<f64>, usize) = counted(|| (0..3).map(f64::from).collect());
+    assert!(n > 0 && v.len() == 3);
 }

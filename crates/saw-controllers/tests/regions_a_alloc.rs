@@ -2,10 +2,6 @@
 //! initialised: counted with a global allocator wrapper over many cycles.
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use common::{ArmState, Q_HOME};
 use nalgebra::{Isometry3, Vector3};
 use nmr_control_optimizer::ControlOptimizer;
@@ -18,41 +14,13 @@ use saw_controllers::fixtures::polytope::Polytope;
 use saw_controllers::fixtures::sphere::Sphere;
 use saw_controllers::{Context, Fixture, Mode};
 
-struct Counting;
+#[path = "support/counting.rs"]
+mod counting;
 
-thread_local! {
-    // Counts only this thread's allocations (the test harness's threads are left alone).
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-fn counting() -> bool {
-    COUNTING.try_with(|c| c.get()).unwrap_or(false)
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if counting() {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if counting() {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use counting::counted;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: counting::Counting = counting::Counting;
 
 #[test]
 fn filling_does_not_allocate() {
@@ -127,19 +95,15 @@ fn filling_does_not_allocate() {
     // First cycle sizes the tableau.
     fill(&arm.state, &mut fixtures);
     let mut q = Q_HOME;
-    ALLOCATIONS.store(0, Ordering::SeqCst);
+    let mut total = 0;
     for k in 0..200 {
         q[k % 7] += 1e-3;
         arm.set_q(&q); // the test arm's forward kinematics allocates: not counted
-        COUNTING.with(|c| c.set(true));
-        fill(&arm.state, &mut fixtures);
-        COUNTING.with(|c| c.set(false));
+        total += counted(|| fill(&arm.state, &mut fixtures)).1;
     }
-    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), 0);
+    assert_eq!(total, 0);
     // The counter works: an allocation while counting is seen.
-    COUNTING.with(|c| c.set(true));
-    let v = std::hint::black_box(vec![1.0f64; 3]);
-    COUNTING.with(|c| c.set(false));
+    let (v, n) = counted(|| std::hint::black_box(vec![1.0f64; 3]));
     assert_eq!(v.len(), 3);
-    assert!(ALLOCATIONS.load(Ordering::SeqCst) >= 1);
+    assert!(n >= 1);
 }

@@ -149,6 +149,15 @@ pub struct ActiveSetSolver {
     dep_tol: f64,
 }
 
+/// out = A z - b for the column-major A (b.len() rows, z.len() columns), by columns four per sweep: contiguous,
+/// vectorisable updates instead of one short dot per row.
+fn residuals(acol: &[f64], b: &[f64], z: &[f64], out: &mut [f64]) {
+    for (r, bi) in out.iter_mut().zip(b) {
+        *r = -bi;
+    }
+    gemv_acc(acol, b.len(), z.len(), 1.0, z, out);
+}
+
 fn grow(v: &mut Vec<f64>, len: usize) {
     if v.len() != len {
         v.resize(len, 0.0);
@@ -254,28 +263,12 @@ impl ActiveSetSolver {
     /// mv <- m = R_e^{-T} n_id. It depends on the constraint alone (R_e is fixed for a solve), so a constraint
     /// re-examined after drops reuses it.
     fn fill_mv(&mut self, id: usize) {
-        let (n, ma) = (self.n, self.ma);
-        let mv = &mut self.mv[..n];
-        let start = if id < ma {
-            for (j, v) in mv.iter_mut().enumerate() {
-                *v = self.acol[j * ma + id];
-            }
-            mv.iter().position(|&v| v != 0.0).unwrap_or(n)
-        } else if id < ma + 2 * n {
-            let (j, sign) = if id < ma + n {
-                (id - ma, 1.0)
-            } else {
-                (id - ma - n, -1.0)
-            };
-            mv.fill(0.0);
-            mv[j] = sign;
-            j
-        } else {
-            let i = id - ma - 2 * n;
-            mv.copy_from_slice(&self.erow[i * n..i * n + n]);
-            mv.iter().position(|&v| v != 0.0).unwrap_or(n)
-        };
-        solve_upper_transpose_from(&self.re, n, n, start, mv);
+        let n = self.n;
+        let mut mv = std::mem::take(&mut self.mv);
+        self.normal_into(id, &mut mv);
+        let start = mv[..n].iter().position(|&v| v != 0.0).unwrap_or(n);
+        solve_upper_transpose_from(&self.re, n, n, start, &mut mv[..n]);
+        self.mv = mv;
     }
 
     /// With fill_dv done: whether n is (numerically) in the span of the active normals, and ||zy||.
@@ -380,17 +373,35 @@ impl ActiveSetSolver {
         }
     }
 
+    /// ||a_i||, computed on first use in a solve (most rows are never violated, so most norms are never
+    /// needed) and cached.
+    fn a_row_norm(&mut self, i: usize) -> f64 {
+        let mut nrm = self.anorm[i];
+        if nrm < 0.0 {
+            let ma = self.ma;
+            let mut ss = 0.0;
+            for j in 0..self.n {
+                let v = self.acol[j * ma + i];
+                ss += v * v;
+            }
+            nrm = ss.sqrt();
+            self.anorm[i] = nrm;
+        }
+        nrm
+    }
+
     /// The most violated inactive inequality or bound at x, or None.
     fn most_violated(&mut self) -> Option<(usize, f64)> {
         let (n, ma) = (self.n, self.ma);
         let mut best = None;
         let mut worst = 0.0;
-        // A x - b by columns (four per sweep): contiguous, vectorisable updates instead of one short dot per row.
-        let ares = &mut self.ares[..ma];
-        for (r, b) in ares.iter_mut().zip(&self.bvec[..ma]) {
-            *r = -b;
-        }
-        gemv_acc(&self.acol, ma, n, 1.0, &self.x[..n], ares);
+        residuals(
+            &self.acol,
+            &self.bvec[..ma],
+            &self.x[..n],
+            &mut self.ares[..ma],
+        );
+        let ares = &self.ares[..ma];
         if !self.a_checked {
             // A non-finite entry of A or b (or an x spoiled by one through a warm-started row) makes its
             // residual non-finite: inf * 0 is NaN, and NaN and inf propagate. The exact entry is found
@@ -401,17 +412,7 @@ impl ActiveSetSolver {
         for i in 0..ma {
             let s = self.ares[i];
             if s < 0.0 && !self.is_active[i] {
-                // Row norms only for violated rows (most rows are satisfied), once per solve.
-                let mut nrm = self.anorm[i];
-                if nrm < 0.0 {
-                    let mut ss = 0.0;
-                    for j in 0..n {
-                        let v = self.acol[j * ma + i];
-                        ss += v * v;
-                    }
-                    nrm = ss.sqrt();
-                    self.anorm[i] = nrm;
-                }
+                let nrm = self.a_row_norm(i);
                 if -s > self.feas_tol * (nrm + self.bvec[i].abs()) {
                     let v = if nrm > 0.0 { -s / nrm } else { -s };
                     if v > worst {
@@ -952,41 +953,24 @@ impl ActiveSetSolver {
         if moved.sqrt() <= 0.01 * self.feas_tol || norm2(&self.zk[..n]) >= norm2(&self.x[..n]) {
             return;
         }
-        // Same objective: ||R (x_mn - x)|| negligible against ||R x|| and ||g||.
-        self.tmp[..n].fill(0.0);
-        self.tmp2[..n].fill(0.0);
-        for j in 0..n {
-            let col = &self.r[j * n..j * n + j + 1];
-            axpy(self.zk[j] - self.x[j], col, &mut self.tmp[..j + 1]);
-            axpy(self.x[j], col, &mut self.tmp2[..j + 1]);
-        }
-        let scale = norm2(&self.tmp2[..n]).max(norm2(&self.g[..n]));
-        if norm2(&self.tmp[..n]) > PASS_TOL * scale {
+        // Same objective: ||R (x - x_mn)|| negligible against ||R x|| and ||g|| (the passes' own test, with
+        // x_mn in zk as the centre).
+        let (chg, scale) = self.pass_change();
+        if chg > PASS_TOL * scale {
             return;
         }
         // Every constraint still holds: rows and bounds within the violation test, equalities as well.
         let (ma, me) = (self.ma, self.me);
-        let ares = &mut self.ares[..ma];
-        for (r, b) in ares.iter_mut().zip(&self.bvec[..ma]) {
-            *r = -b;
-        }
-        gemv_acc(&self.acol, ma, n, 1.0, &self.zk[..n], ares);
+        residuals(
+            &self.acol,
+            &self.bvec[..ma],
+            &self.zk[..n],
+            &mut self.ares[..ma],
+        );
         for i in 0..ma {
             let s = self.ares[i];
-            if s < 0.0 {
-                let mut nrm = self.anorm[i];
-                if nrm < 0.0 {
-                    let mut ss = 0.0;
-                    for j in 0..n {
-                        let v = self.acol[j * ma + i];
-                        ss += v * v;
-                    }
-                    nrm = ss.sqrt();
-                    self.anorm[i] = nrm;
-                }
-                if -s > self.feas_tol * (nrm + self.bvec[i].abs()) {
-                    return;
-                }
+            if s < 0.0 && -s > self.feas_tol * (self.a_row_norm(i) + self.bvec[i].abs()) {
+                return;
             }
         }
         for j in 0..n {
