@@ -34,7 +34,7 @@ fn feasible(seed: u64) -> Problem {
     let mut lower = Col::full(n, f64::NEG_INFINITY);
     let mut upper = Col::full(n, f64::INFINITY);
     for j in 0..n {
-        if r.next_u64() % 3 == 0 {
+        if r.next_u64().is_multiple_of(3) {
             lower[j] = z0[j] - r.uniform(0.0, 0.5);
             upper[j] = z0[j] + r.uniform(0.0, 0.5);
         }

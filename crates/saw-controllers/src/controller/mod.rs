@@ -398,10 +398,10 @@ fn check_reads(state: &State, reads: Reads<'_>) -> Result<(), Error> {
         if !kin.is_finite() {
             return Err(Error::NonFiniteKinematics(k));
         }
-        if let Some(js) = state.joint_state_of(k) {
-            if !js.is_finite() {
-                return Err(Error::NonFiniteKinematics(k));
-            }
+        if let Some(js) = state.joint_state_of(k)
+            && !js.is_finite()
+        {
+            return Err(Error::NonFiniteKinematics(k));
         }
     }
     for &j in reads.joint_states {

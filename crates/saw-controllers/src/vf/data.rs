@@ -220,14 +220,14 @@ impl VfData {
         self.kinematics.clear();
         self.sensors.clear();
         for p in &self.pieces {
-            if let Some(k) = p.slack_index() {
-                if k >= self.num_slacks() {
-                    return Err(Error::InvalidParameter {
-                        fixture: "VfData",
-                        parameter: "slack_index",
-                        why: "a piece's slack index is not one of the data's slacks",
-                    });
-                }
+            if let Some(k) = p.slack_index()
+                && k >= self.num_slacks()
+            {
+                return Err(Error::InvalidParameter {
+                    fixture: "VfData",
+                    parameter: "slack_index",
+                    why: "a piece's slack index is not one of the data's slacks",
+                });
             }
         }
         for name in &self.kinematics_names {
