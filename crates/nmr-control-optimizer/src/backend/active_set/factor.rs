@@ -1,13 +1,14 @@
 //! Dense factorisations on column-major slices: Householder QR, triangular solves and inverses, and the plane
 //! rotations that keep the active set's factors up to date.
 
-use super::kernels::{axpy, dot, givens, norm2, rotate};
+use super::kernels::{axpy, dot, dot2, dot4, gemv_acc_body, givens, norm2, rotate, simd_dispatch};
 
 /// In-place Householder QR of the m x ncols column-major matrix `w` (leading dimension m). Reflections are
 /// generated from the first `nref` columns (k < min(m, nref)) and applied to every later column, so a trailing
 /// right-hand-side column comes out as Q^T d. On return the upper triangle holds R (below-diagonal entries are
 /// left as scratch).
-pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
+#[inline(always)]
+fn householder_qr_body(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
     let kmax = m.min(nref);
     for k in 0..kmax {
         let (head, tail) = w.split_at_mut((k + 1) * m);
@@ -48,14 +49,7 @@ pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
                 &mut c[k..k + last],
                 &mut d[k..k + last],
             );
-            let (mut s0, mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0, 0.0);
-            for i in 0..last {
-                let vi = v[i];
-                s0 += vi * c0[i];
-                s1 += vi * c1[i];
-                s2 += vi * c2[i];
-                s3 += vi * c3[i];
-            }
+            let [s0, s1, s2, s3] = dot4(v, c0, c1, c2, c3);
             let (t0, t1, t2, t3) = (scale * s0, scale * s1, scale * s2, scale * s3);
             for i in 0..last {
                 let vi = v[i];
@@ -70,11 +64,7 @@ pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
             let (a, b) = tail[j * m..(j + 2) * m].split_at_mut(m);
             let c0 = &mut a[k..k + last];
             let c1 = &mut b[k..k + last];
-            let (mut s0, mut s1) = (0.0, 0.0);
-            for ((vi, x0), x1) in v.iter().zip(c0.iter()).zip(c1.iter()) {
-                s0 += vi * x0;
-                s1 += vi * x1;
-            }
+            let [s0, s1] = dot2(v, c0, c1);
             let (t0, t1) = (scale * s0, scale * s1);
             for ((vi, x0), x1) in v.iter().zip(c0.iter_mut()).zip(c1.iter_mut()) {
                 *x0 -= t0 * vi;
@@ -92,6 +82,11 @@ pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
         // R_kk; the entries below it keep the reflector (scratch: R is read from the upper triangle only).
         col[0] = beta;
     }
+}
+
+simd_dispatch! {
+    /// [`householder_qr_body`], compiled for the baseline and for AVX2.
+    pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) => householder_qr_body
 }
 
 /// The zero pattern of the rows of a column-major m x n matrix: for each row its first and last non-zero column
@@ -147,8 +142,9 @@ pub fn qr_costs(m: usize, n: usize, first: &[usize], last: &[usize]) -> (usize, 
 /// row of C reached is zero) and `g` holds (Q^T d)_{1..n}; the result is ||d||^2 - ||g||^2, the squared
 /// residual that no choice of z can reduce, accumulated as a sum of squares. `w` (n), `rend` (n) and `placed`
 /// (m) are scratch.
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub fn givens_qr(
+fn givens_qr_body(
     c: &[f64],
     m: usize,
     n: usize,
@@ -228,40 +224,151 @@ pub fn givens_qr(
     rss
 }
 
+simd_dispatch! {
+    /// [`givens_qr_body`], compiled for the baseline and for AVX2.
+    #[allow(clippy::too_many_arguments)]
+    pub fn givens_qr(c: &[f64], m: usize, n: usize, first: &[usize], last: &[usize], rr: &mut [f64], g: &mut [f64], w: &mut [f64], rend: &mut [usize], placed: &mut [bool]) -> f64 => givens_qr_body
+}
+
+/// Triangles smaller than this are solved column by column: the blocked loops' set-up costs more than the
+/// passes they save.
+const BLOCKED_MIN: usize = 20;
+
+/// s / piv, or 0 for a zero pivot (a rank-deficient factor gives a zero component, never a NaN).
+#[inline(always)]
+fn pivot_div(s: f64, piv: f64) -> f64 {
+    if piv != 0.0 { s / piv } else { 0.0 }
+}
+
+/// The first four entries of a slice (at least four long), as an array.
+#[inline(always)]
+fn block4(v: &[f64]) -> [f64; 4] {
+    [v[0], v[1], v[2], v[3]]
+}
+
 /// Solves R x = b in place (R upper triangular n x n, column-major, leading dimension ld). A zero pivot gives a
 /// zero component (never a NaN).
-pub fn solve_upper(r: &[f64], ld: usize, n: usize, x: &mut [f64]) {
-    for j in (0..n).rev() {
-        let piv = r[j * ld + j];
-        let xj = if piv != 0.0 { x[j] / piv } else { 0.0 };
-        x[j] = xj;
-        if xj != 0.0 {
-            axpy(-xj, &r[j * ld..j * ld + j], &mut x[..j]);
+///
+/// Blocked by four columns: the 4 x 4 diagonal block is solved entry by entry, then its four columns update
+/// the rows above in one pass (instead of four short passes).
+#[inline(always)]
+fn solve_upper_body(r: &[f64], ld: usize, n: usize, x: &mut [f64]) {
+    if n < BLOCKED_MIN {
+        for j in (0..n).rev() {
+            let xj = pivot_div(x[j], r[j * ld + j]);
+            x[j] = xj;
+            if xj != 0.0 {
+                axpy(-xj, &r[j * ld..j * ld + j], &mut x[..j]);
+            }
         }
+        return;
     }
+    let mut end = n;
+    while end > 0 {
+        let j0 = end.saturating_sub(4);
+        let mut coef = [0.0; 4];
+        if end - j0 == 4 {
+            // The full 4 x 4 block, unrolled (same operations, in the same order, as the loop below).
+            let c = |j: usize| -> [f64; 4] { block4(&r[j * ld + j0..]) };
+            let (c1, c2, c3) = (c(j0 + 1), c(j0 + 2), c(j0 + 3));
+            let r00 = r[j0 * ld + j0];
+            let b = block4(&x[j0..]);
+            let x3 = pivot_div(b[3], c3[3]);
+            let x2 = pivot_div(b[2] - x3 * c3[2], c2[2]);
+            let x1 = pivot_div(b[1] - x3 * c3[1] - x2 * c2[1], c1[1]);
+            let x0 = pivot_div(b[0] - x3 * c3[0] - x2 * c2[0] - x1 * c1[0], r00);
+            coef = [x0, x1, x2, x3];
+            x[j0..end].copy_from_slice(&coef);
+        } else {
+            for j in (j0..end).rev() {
+                let xj = pivot_div(x[j], r[j * ld + j]);
+                x[j] = xj;
+                coef[j - j0] = xj;
+                for i in j0..j {
+                    x[i] -= xj * r[j * ld + i];
+                }
+            }
+        }
+        gemv_acc_body(&r[j0 * ld..], ld, end - j0, -1.0, &coef, &mut x[..j0]);
+        end = j0;
+    }
+}
+
+simd_dispatch! {
+    /// [`solve_upper_body`], compiled for the baseline and for AVX2.
+    pub fn solve_upper(r: &[f64], ld: usize, n: usize, x: &mut [f64]) => solve_upper_body
 }
 
 /// Solves R^T x = b in place (R upper triangular, so R^T is lower triangular).
+#[inline]
 pub fn solve_upper_transpose(r: &[f64], ld: usize, n: usize, x: &mut [f64]) {
-    for j in 0..n {
-        let s = x[j] - dot(&r[j * ld..j * ld + j], &x[..j]);
-        let piv = r[j * ld + j];
-        x[j] = if piv != 0.0 { s / piv } else { 0.0 };
-    }
+    solve_upper_transpose_from(r, ld, n, 0, x);
 }
 
 /// Solves R^T x = b in place when b (and so x) is zero before `start`: the substitution begins there.
-pub fn solve_upper_transpose_from(r: &[f64], ld: usize, n: usize, start: usize, x: &mut [f64]) {
-    for j in start..n {
-        let s = x[j] - dot(&r[j * ld + start..j * ld + j], &x[start..j]);
-        let piv = r[j * ld + j];
-        x[j] = if piv != 0.0 { s / piv } else { 0.0 };
+///
+/// Blocked by four columns: the block's four dot products with the solved part run in one pass, then the 4 x 4
+/// diagonal block is solved entry by entry.
+#[inline(always)]
+fn solve_upper_transpose_from_body(r: &[f64], ld: usize, n: usize, start: usize, x: &mut [f64]) {
+    if n - start.min(n) < BLOCKED_MIN {
+        for j in start..n {
+            let s = x[j] - dot(&r[j * ld + start..j * ld + j], &x[start..j]);
+            x[j] = pivot_div(s, r[j * ld + j]);
+        }
+        return;
     }
+    let mut j0 = start;
+    while j0 < n {
+        let j1 = (j0 + 4).min(n);
+        {
+            let (head, tail) = x.split_at_mut(j0);
+            let v = &head[start..];
+            let col = |j: usize| &r[j * ld + start..j * ld + j0];
+            if j1 - j0 == 4 {
+                let s = dot4(v, col(j0), col(j0 + 1), col(j0 + 2), col(j0 + 3));
+                for k in 0..4 {
+                    tail[k] -= s[k];
+                }
+            } else {
+                for j in j0..j1 {
+                    tail[j - j0] -= dot(col(j), v);
+                }
+            }
+        }
+        if j1 - j0 == 4 {
+            // The full 4 x 4 block, unrolled (same operations, in the same order, as the loop below).
+            let c = |j: usize| -> [f64; 4] { block4(&r[j * ld + j0..]) };
+            let (c1, c2, c3) = (c(j0 + 1), c(j0 + 2), c(j0 + 3));
+            let r00 = r[j0 * ld + j0];
+            let b = block4(&x[j0..]);
+            let x0 = pivot_div(b[0], r00);
+            let x1 = pivot_div(b[1] - c1[0] * x0, c1[1]);
+            let x2 = pivot_div(b[2] - c2[0] * x0 - c2[1] * x1, c2[2]);
+            let x3 = pivot_div(b[3] - c3[0] * x0 - c3[1] * x1 - c3[2] * x2, c3[3]);
+            x[j0..j1].copy_from_slice(&[x0, x1, x2, x3]);
+        } else {
+            for j in j0..j1 {
+                let mut s = x[j];
+                for i in j0..j {
+                    s -= r[j * ld + i] * x[i];
+                }
+                x[j] = pivot_div(s, r[j * ld + j]);
+            }
+        }
+        j0 = j1;
+    }
+}
+
+simd_dispatch! {
+    /// [`solve_upper_transpose_from_body`], compiled for the baseline and for AVX2.
+    pub fn solve_upper_transpose_from(r: &[f64], ld: usize, n: usize, start: usize, x: &mut [f64]) => solve_upper_transpose_from_body
 }
 
 /// Adds the rows sqrt(eps) e_j^T (j = 0..n) to the upper triangular R (n x n, ld n) by rotations: on return
 /// R^T R is the old R^T R + eps I.
-pub fn add_tikhonov(r: &mut [f64], n: usize, eps: f64, row: &mut [f64]) {
+#[inline(always)]
+fn add_tikhonov_body(r: &mut [f64], n: usize, eps: f64, row: &mut [f64]) {
     let se = eps.sqrt();
     for j in 0..n {
         row[..n].fill(0.0);
@@ -280,6 +387,11 @@ pub fn add_tikhonov(r: &mut [f64], n: usize, eps: f64, row: &mut [f64]) {
             }
         }
     }
+}
+
+simd_dispatch! {
+    /// [`add_tikhonov_body`], compiled for the baseline and for AVX2.
+    pub fn add_tikhonov(r: &mut [f64], n: usize, eps: f64, row: &mut [f64]) => add_tikhonov_body
 }
 
 /// Rotates columns a and b (a < b) of the column-major matrix `m` with leading dimension ld.

@@ -4,45 +4,145 @@
 //! dispatch) that costs more than the arithmetic, so the inner loops of the solver are plain slice loops. They use
 //! `a * b + c` with several independent accumulators rather than `f64::mul_add`, which is a slow library call in a
 //! default release build without FMA hardware enabled.
+//!
+//! **Reductions in explicit lanes.** A compiler may not reorder a floating-point sum, so a plain `s += a[i] * b[i]`
+//! loop runs one scalar multiply-add per entry. Every reduction here keeps four partial sums, one per lane
+//! (entry i goes to lane i mod 4), which the compiler maps onto vector registers of any width. The summation
+//! order is fixed by the source, not by the instruction set.
+//!
+//! **Wider vectors when the CPU has them.** [`simd_dispatch!`] compiles a kernel twice, for the baseline x86-64
+//! (SSE2, what a default release build targets) and with AVX2, and picks one at run time
+//! (`is_x86_feature_detected!`, a cached flag). FMA is deliberately not enabled: both versions do the same
+//! multiplications and additions in the same order, so they return bit-identical results (a test checks it), and
+//! a solve does not depend on the machine it runs on.
 
-/// x . y over the common length, with four accumulators.
-#[inline]
+/// Defines `pub fn $name` as a run-time choice between `$body` compiled for the baseline target and compiled
+/// with AVX2 (x86-64 only; elsewhere the baseline alone). `$body` must be `#[inline(always)]` so that it and the
+/// kernels it calls are generated inside each version.
+macro_rules! simd_dispatch {
+    ($(#[$meta:meta])* pub fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $body:path) => {
+        $(#[$meta])*
+        #[inline]
+        pub fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                fn wide($($arg: $ty),*) $(-> $ret)? {
+                    $body($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU was just checked to support AVX2, the only feature `wide` enables.
+                    return unsafe { wide($($arg),*) };
+                }
+            }
+            $body($($arg),*)
+        }
+    };
+}
+pub(crate) use simd_dispatch;
+
+/// Lanes of a reduction.
+const L: usize = 4;
+
+/// acc[l] += a[l] * b[l].
+#[inline(always)]
+fn lane_mul_add(acc: &mut [f64; L], a: &[f64; L], b: &[f64; L]) {
+    for l in 0..L {
+        acc[l] += a[l] * b[l];
+    }
+}
+
+/// The lanes' total, in a fixed order.
+#[inline(always)]
+fn lane_sum(acc: &[f64; L]) -> f64 {
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// x . y over the common length, in four lanes.
+#[inline(always)]
 pub fn dot(x: &[f64], y: &[f64]) -> f64 {
     let n = x.len().min(y.len());
-    let (x, y) = (&x[..n], &y[..n]);
-    let mut s0 = 0.0;
-    let mut s1 = 0.0;
-    let mut s2 = 0.0;
-    let mut s3 = 0.0;
-    let mut xc = x.chunks_exact(4);
-    let mut yc = y.chunks_exact(4);
-    for (a, b) in (&mut xc).zip(&mut yc) {
-        s0 += a[0] * b[0];
-        s1 += a[1] * b[1];
-        s2 += a[2] * b[2];
-        s3 += a[3] * b[3];
+    let (xc, xr) = x[..n].as_chunks::<L>();
+    let (yc, yr) = y[..n].as_chunks::<L>();
+    let mut acc = [0.0; L];
+    for (a, b) in xc.iter().zip(yc) {
+        lane_mul_add(&mut acc, a, b);
     }
-    for (a, b) in xc.remainder().iter().zip(yc.remainder()) {
-        s0 += a * b;
+    let mut s = lane_sum(&acc);
+    for (a, b) in xr.iter().zip(yr) {
+        s += a * b;
     }
-    (s0 + s1) + (s2 + s3)
+    s
+}
+
+/// [v . c0, v . c1, v . c2, v . c3] over v's length (each c_k at least as long), in four lanes each: v is loaded
+/// once for four independent sums.
+#[inline(always)]
+pub fn dot4(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> [f64; 4] {
+    let n = v.len();
+    let (vc, vr) = v.as_chunks::<L>();
+    let (c0c, c0r) = c0[..n].as_chunks::<L>();
+    let (c1c, c1r) = c1[..n].as_chunks::<L>();
+    let (c2c, c2r) = c2[..n].as_chunks::<L>();
+    let (c3c, c3r) = c3[..n].as_chunks::<L>();
+    let mut acc = [[0.0; L]; 4];
+    for i in 0..vc.len() {
+        let vi = &vc[i];
+        lane_mul_add(&mut acc[0], vi, &c0c[i]);
+        lane_mul_add(&mut acc[1], vi, &c1c[i]);
+        lane_mul_add(&mut acc[2], vi, &c2c[i]);
+        lane_mul_add(&mut acc[3], vi, &c3c[i]);
+    }
+    let mut s = [
+        lane_sum(&acc[0]),
+        lane_sum(&acc[1]),
+        lane_sum(&acc[2]),
+        lane_sum(&acc[3]),
+    ];
+    for i in 0..vr.len() {
+        let vi = vr[i];
+        s[0] += vi * c0r[i];
+        s[1] += vi * c1r[i];
+        s[2] += vi * c2r[i];
+        s[3] += vi * c3r[i];
+    }
+    s
+}
+
+/// [v . c0, v . c1] over v's length, in four lanes each.
+#[inline(always)]
+pub fn dot2(v: &[f64], c0: &[f64], c1: &[f64]) -> [f64; 2] {
+    let n = v.len();
+    let (vc, vr) = v.as_chunks::<L>();
+    let (c0c, c0r) = c0[..n].as_chunks::<L>();
+    let (c1c, c1r) = c1[..n].as_chunks::<L>();
+    let mut acc = [[0.0; L]; 2];
+    for i in 0..vc.len() {
+        lane_mul_add(&mut acc[0], &vc[i], &c0c[i]);
+        lane_mul_add(&mut acc[1], &vc[i], &c1c[i]);
+    }
+    let mut s = [lane_sum(&acc[0]), lane_sum(&acc[1])];
+    for i in 0..vr.len() {
+        s[0] += vr[i] * c0r[i];
+        s[1] += vr[i] * c1r[i];
+    }
+    s
 }
 
 /// y += alpha x over the common length.
-#[inline]
+#[inline(always)]
 pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     for (yi, xi) in y.iter_mut().zip(x) {
         *yi += alpha * xi;
     }
 }
-
 /// Sums of squares in this range are safe to take the root of directly: no entry can have overflowed or
 /// lost its digits to underflow.
 const SAFE_SQ_MIN: f64 = 1e-280;
 const SAFE_SQ_MAX: f64 = 1e280;
 
 /// The Euclidean norm: one pass of squares when that is safe, else scaled against overflow and underflow.
-#[inline]
+#[inline(always)]
 pub fn norm2(x: &[f64]) -> f64 {
     let ss = dot(x, x);
     if (SAFE_SQ_MIN..=SAFE_SQ_MAX).contains(&ss) {
@@ -75,7 +175,7 @@ fn norm2_scaled(x: &[f64]) -> f64 {
 }
 
 /// Applies the plane rotation [c s; -s c] to the pair of slices (a, b): a <- c a + s b, b <- -s a + c b.
-#[inline]
+#[inline(always)]
 pub fn rotate(c: f64, s: f64, a: &mut [f64], b: &mut [f64]) {
     for (ai, bi) in a.iter_mut().zip(b.iter_mut()) {
         let (x, y) = (*ai, *bi);
@@ -85,7 +185,7 @@ pub fn rotate(c: f64, s: f64, a: &mut [f64], b: &mut [f64]) {
 }
 
 /// A rotation (c, s, h) with c a + s b = h = hypot(a, b) and -s a + c b = 0.
-#[inline]
+#[inline(always)]
 pub fn givens(a: f64, b: f64) -> (f64, f64, f64) {
     if b == 0.0 {
         if a >= 0.0 {
@@ -109,51 +209,35 @@ pub fn givens(a: f64, b: f64) -> (f64, f64, f64) {
 /// out[k] = col_k . v for the `ncols` columns of the column-major matrix `a` (leading dimension `ld`, rows
 /// `v.len()`), four columns per sweep (then two, then one) so each entry of v is loaded once for four
 /// independent sums.
-#[inline]
-pub fn gemv_t(a: &[f64], ld: usize, ncols: usize, v: &[f64], out: &mut [f64]) {
+#[inline(always)]
+fn gemv_t_body(a: &[f64], ld: usize, ncols: usize, v: &[f64], out: &mut [f64]) {
     let n = v.len();
+    let col = |k: usize| &a[k * ld..k * ld + n];
     let mut k = 0;
     while k + 4 <= ncols {
-        let c0 = &a[k * ld..k * ld + n];
-        let c1 = &a[(k + 1) * ld..(k + 1) * ld + n];
-        let c2 = &a[(k + 2) * ld..(k + 2) * ld + n];
-        let c3 = &a[(k + 3) * ld..(k + 3) * ld + n];
-        let (mut s0, mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0, 0.0);
-        for i in 0..n {
-            let vi = v[i];
-            s0 += c0[i] * vi;
-            s1 += c1[i] * vi;
-            s2 += c2[i] * vi;
-            s3 += c3[i] * vi;
-        }
-        out[k] = s0;
-        out[k + 1] = s1;
-        out[k + 2] = s2;
-        out[k + 3] = s3;
+        out[k..k + 4].copy_from_slice(&dot4(v, col(k), col(k + 1), col(k + 2), col(k + 3)));
         k += 4;
     }
     if k + 2 <= ncols {
-        let c0 = &a[k * ld..k * ld + n];
-        let c1 = &a[(k + 1) * ld..(k + 1) * ld + n];
-        let (mut s0, mut s1) = (0.0, 0.0);
-        for i in 0..n {
-            s0 += c0[i] * v[i];
-            s1 += c1[i] * v[i];
-        }
-        out[k] = s0;
-        out[k + 1] = s1;
+        out[k..k + 2].copy_from_slice(&dot2(v, col(k), col(k + 1)));
         k += 2;
     }
     if k < ncols {
-        out[k] = dot(&a[k * ld..k * ld + n], v);
+        out[k] = dot(col(k), v);
     }
 }
 
-/// y += alpha sum_k coef[k] col_k over the `ncols` columns of the column-major matrix `a` (leading dimension `ld`,
-/// rows `y.len()`), four columns per sweep (then two, then one) so each entry of y is loaded and stored once
-/// for four updates.
-#[inline]
-pub fn gemv_acc(a: &[f64], ld: usize, ncols: usize, alpha: f64, coef: &[f64], y: &mut [f64]) {
+simd_dispatch! {
+    /// out[k] = col_k . v for the `ncols` columns of the column-major matrix `a` (leading dimension `ld`, rows
+    /// `v.len()`).
+    pub fn gemv_t(a: &[f64], ld: usize, ncols: usize, v: &[f64], out: &mut [f64]) => gemv_t_body
+}
+
+/// y += alpha sum_k coef[k] col_k over the `ncols` columns of the column-major matrix `a` (leading dimension
+/// `ld`, rows `y.len()`), four columns per sweep (then two, then one) so each entry of y is loaded and stored
+/// once for four updates.
+#[inline(always)]
+pub fn gemv_acc_body(a: &[f64], ld: usize, ncols: usize, alpha: f64, coef: &[f64], y: &mut [f64]) {
     let n = y.len();
     let mut k = 0;
     while k + 4 <= ncols {
@@ -183,5 +267,59 @@ pub fn gemv_acc(a: &[f64], ld: usize, ncols: usize, alpha: f64, coef: &[f64], y:
     }
     if k < ncols {
         axpy(alpha * coef[k], &a[k * ld..k * ld + n], y);
+    }
+}
+
+simd_dispatch! {
+    /// y += alpha sum_k coef[k] col_k over the `ncols` columns of the column-major matrix `a` (leading dimension
+    /// `ld`, rows `y.len()`).
+    pub fn gemv_acc(a: &[f64], ld: usize, ncols: usize, alpha: f64, coef: &[f64], y: &mut [f64]) => gemv_acc_body
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Deterministic pseudo-random entries of mixed signs and magnitudes.
+    fn data(len: usize, seed: u64) -> Vec<f64> {
+        let mut s = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (0..len)
+            .map(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let u = (s >> 11) as f64 / (1u64 << 53) as f64;
+                (u - 0.5) * 10f64.powi(((s >> 3) % 5) as i32 - 2)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn dispatched_kernels_match_the_baseline_bit_for_bit() {
+        for n in [1, 3, 4, 7, 13, 26, 40] {
+            for ncols in [1, 2, 3, 5, 8, 11] {
+                let ld = n + 3;
+                let a = data(ld * ncols, (n * 100 + ncols) as u64);
+                let v = data(n, n as u64);
+                let (mut o1, mut o2) = (vec![0.0; ncols], vec![0.0; ncols]);
+                gemv_t(&a, ld, ncols, &v, &mut o1);
+                gemv_t_body(&a, ld, ncols, &v, &mut o2);
+                assert_eq!(o1, o2, "gemv_t n={n} ncols={ncols}");
+                for (k, o) in o1.iter().enumerate() {
+                    let plain: f64 = (0..n).map(|i| a[k * ld + i] * v[i]).sum();
+                    assert!(
+                        (o - plain).abs() <= 1e-13 * (1.0 + plain.abs()),
+                        "gemv_t value"
+                    );
+                }
+                let coef = data(ncols, 7);
+                let (mut y1, mut y2) = (v.clone(), v.clone());
+                gemv_acc(&a, ld, ncols, -0.5, &coef, &mut y1);
+                gemv_acc_body(&a, ld, ncols, -0.5, &coef, &mut y2);
+                assert_eq!(y1, y2, "gemv_acc n={n} ncols={ncols}");
+            }
+        }
     }
 }
