@@ -90,28 +90,25 @@ simd_dispatch! {
 }
 
 /// The zero pattern of the rows of a column-major m x n matrix: for each row its first and last non-zero column
-/// (first = n for an all-zero row). Rows are scanned from both ends, so a dense row costs two reads.
-pub fn row_supports(c: &[f64], m: usize, n: usize, first: &mut [usize], last: &mut [usize]) {
-    for i in 0..m {
-        let mut f = n;
-        for j in 0..n {
-            if c[j * m + i] != 0.0 {
-                f = j;
-                break;
-            }
+/// (both n for an all-zero row). One pass down the columns with selects instead of branches, so it vectorises.
+#[inline(always)]
+fn row_supports_body(c: &[f64], m: usize, n: usize, first: &mut [usize], last: &mut [usize]) {
+    let (first, last) = (&mut first[..m], &mut last[..m]);
+    first.fill(n);
+    last.fill(n);
+    for j in 0..n {
+        let col = &c[j * m..j * m + m];
+        for ((f, l), v) in first.iter_mut().zip(last.iter_mut()).zip(col) {
+            let nz = *v != 0.0;
+            *f = if nz && *f == n { j } else { *f };
+            *l = if nz { j } else { *l };
         }
-        let mut l = f;
-        if f < n {
-            for j in (f..n).rev() {
-                if c[j * m + i] != 0.0 {
-                    l = j;
-                    break;
-                }
-            }
-        }
-        first[i] = f;
-        last[i] = l;
     }
+}
+
+simd_dispatch! {
+    /// [`row_supports_body`], compiled for the baseline and for AVX2.
+    pub fn row_supports(c: &[f64], m: usize, n: usize, first: &mut [usize], last: &mut [usize]) => row_supports_body
 }
 
 /// Rough operation counts of the two QR methods for [C | d] with the given row supports: (Householder,
@@ -403,7 +400,92 @@ pub fn rotate_columns(m: &mut [f64], ld: usize, a: usize, b: usize, c: f64, s: f
 
 #[cfg(test)]
 mod tests {
+    use super::super::kernels::tests::data;
     use super::*;
+
+    /// An upper triangular n x n matrix (leading dimension ld) with a well-scaled diagonal.
+    fn upper(n: usize, ld: usize, seed: u64) -> Vec<f64> {
+        let mut r = data(ld * n, seed);
+        for j in 0..n {
+            for i in j + 1..ld {
+                r[j * ld + i] = 0.0;
+            }
+            r[j * ld + j] = 1.0 + r[j * ld + j].abs();
+        }
+        r
+    }
+
+    #[test]
+    fn dispatched_factorisations_match_the_baseline_bit_for_bit() {
+        for n in [1usize, 3, 4, 7, 13, 19, 20, 26, 40] {
+            for m in [n.saturating_sub(2).max(1), n, n + 6] {
+                let mut c = data(m * (n + 1), (m * 1000 + n) as u64);
+                // Structured zeros, as in a Jacobian over damping rows.
+                for i in 0..m {
+                    for j in 0..n {
+                        if (i + 2 * j) % 5 == 0 {
+                            c[j * m + i] = 0.0;
+                        }
+                    }
+                }
+                let (mut h1, mut h2) = (c.clone(), c.clone());
+                householder_qr(&mut h1, m, n + 1, n);
+                householder_qr_body(&mut h2, m, n + 1, n);
+                assert_eq!(h1, h2, "householder m={m} n={n}");
+                let (mut f1, mut l1, mut f2, mut l2) =
+                    (vec![0; m], vec![0; m], vec![0; m], vec![0; m]);
+                row_supports(&c, m, n, &mut f1, &mut l1);
+                row_supports_body(&c, m, n, &mut f2, &mut l2);
+                assert_eq!((&f1, &l1), (&f2, &l2), "row supports m={m} n={n}");
+                let mut rr = [vec![0.0; n * n], vec![0.0; n * n]];
+                let mut g = [vec![0.0; n], vec![0.0; n]];
+                let mut w = [vec![0.0; n], vec![0.0; n]];
+                let mut rend = [vec![0; n], vec![0; n]];
+                let mut placed = [vec![false; m], vec![false; m]];
+                let [rr1, rr2] = &mut rr;
+                let [g1, g2] = &mut g;
+                let [w1, w2] = &mut w;
+                let [e1, e2] = &mut rend;
+                let [p1, p2] = &mut placed;
+                let s1 = givens_qr(&c, m, n, &f1, &l1, rr1, g1, w1, e1, p1);
+                let s2 = givens_qr_body(&c, m, n, &f1, &l1, rr2, g2, w2, e2, p2);
+                assert_eq!((s1, &rr1, &g1), (s2, &rr2, &g2), "rotations m={m} n={n}");
+            }
+            let ld = n + 2;
+            let r = upper(n, ld, n as u64);
+            let b = data(n, 99);
+            let (mut x1, mut x2) = (b.clone(), b.clone());
+            solve_upper(&r, ld, n, &mut x1);
+            solve_upper_body(&r, ld, n, &mut x2);
+            assert_eq!(x1, x2, "solve_upper n={n}");
+            // And it solves: R x = b.
+            for i in 0..n {
+                // (A random triangle is badly conditioned: the residual is small against |R| |x|.)
+                let rx: f64 = (i..n).map(|j| r[j * ld + i] * x1[j]).sum();
+                let scale: f64 = (i..n).map(|j| (r[j * ld + i] * x1[j]).abs()).sum();
+                assert!(
+                    (rx - b[i]).abs() <= 1e-13 * (scale + b[i].abs()),
+                    "R x = b, n={n}"
+                );
+            }
+            for start in [0, n / 3, n.saturating_sub(1)] {
+                let mut b = data(n, 7);
+                b[..start].fill(0.0);
+                let (mut y1, mut y2) = (b.clone(), b.clone());
+                solve_upper_transpose_from(&r, ld, n, start, &mut y1);
+                solve_upper_transpose_from_body(&r, ld, n, start, &mut y2);
+                assert_eq!(y1, y2, "solve_upper_transpose_from n={n} start={start}");
+                for j in 0..n {
+                    let rty: f64 = (0..=j).map(|i| r[j * ld + i] * y1[i]).sum();
+                    let scale: f64 = (0..=j).map(|i| (r[j * ld + i] * y1[i]).abs()).sum();
+                    assert!(
+                        (rty - b[j]).abs() <= 1e-13 * (scale + b[j].abs()),
+                        "R^T y = b, n={n}"
+                    );
+                }
+            }
+        }
+    }
 
     /// R^T R, R^T g and ||g||^2 + rss from either QR must equal C^T C, C^T d and ||d||^2.
     fn check_qr(c: &[f64], m: usize, n: usize) {

@@ -277,11 +277,11 @@ simd_dispatch! {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     /// Deterministic pseudo-random entries of mixed signs and magnitudes.
-    fn data(len: usize, seed: u64) -> Vec<f64> {
+    pub fn data(len: usize, seed: u64) -> Vec<f64> {
         let mut s = seed
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
