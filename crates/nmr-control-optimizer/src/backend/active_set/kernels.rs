@@ -276,6 +276,34 @@ simd_dispatch! {
     pub fn gemv_acc(a: &[f64], ld: usize, ncols: usize, alpha: f64, coef: &[f64], y: &mut [f64]) => gemv_acc_body
 }
 
+/// One Gram-Schmidt step: w <- w - Q Q^T w for the k orthonormal columns of `q` (column-major, leading
+/// dimension w.len()). Classical and blocked (independent dot products, then one update pass), repeated once
+/// when the first pass cancelled most of w ("twice is enough", with Rutishauser's factor-of-ten test).
+/// `coef[..k]` receives Q^T w (both passes summed); `scratch[..k]` is work. Returns ||w|| before and after.
+#[inline]
+pub fn orthogonalize(
+    q: &[f64],
+    k: usize,
+    w: &mut [f64],
+    coef: &mut [f64],
+    scratch: &mut [f64],
+) -> (f64, f64) {
+    let n = w.len();
+    let before = norm2(w);
+    gemv_t(q, n, k, w, &mut coef[..k]);
+    gemv_acc(q, n, k, -1.0, &coef[..k], w);
+    let mut after = norm2(w);
+    if k > 0 && after < 0.1 * before {
+        gemv_t(q, n, k, w, &mut scratch[..k]);
+        gemv_acc(q, n, k, -1.0, &scratch[..k], w);
+        for (c, s) in coef[..k].iter_mut().zip(&scratch[..k]) {
+            *c += s;
+        }
+        after = norm2(w);
+    }
+    (before, after)
+}
+
 #[cfg(test)]
 pub(super) mod tests {
     use super::*;

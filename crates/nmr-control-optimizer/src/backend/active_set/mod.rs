@@ -49,7 +49,7 @@ use factor::{
     add_tikhonov, givens_qr, householder_qr, qr_costs, rotate_columns, row_supports, solve_upper,
     solve_upper_transpose, solve_upper_transpose_from,
 };
-use kernels::{axpy, dot, gemv_acc, gemv_t, givens, norm2};
+use kernels::{axpy, dot, gemv_acc, gemv_t, givens, norm2, orthogonalize};
 
 /// Relative size of the Tikhonov term for a rank-deficient C (times max R_ii^2).
 const TIKHONOV: f64 = 1e-10;
@@ -241,21 +241,7 @@ impl ActiveSetSolver {
         }
         let q = self.active.len();
         self.zy[..n].copy_from_slice(&self.mv[..n]);
-        // Classical Gram-Schmidt against the active basis (independent dot products, blocked); a second pass
-        // when the first cancelled most of m restores orthogonality ("twice is enough", with Rutishauser's
-        // factor-of-ten test).
-        gemv_t(&self.qm, n, q, &self.mv[..n], &mut self.dv[..q]);
-        gemv_acc(&self.qm, n, q, -1.0, &self.dv[..q], &mut self.zy[..n]);
-        let dm = norm2(&self.mv[..n]);
-        let mut d2 = norm2(&self.zy[..n]);
-        if q > 0 && d2 < 0.1 * dm {
-            gemv_t(&self.qm, n, q, &self.zy[..n], &mut self.tmp2[..q]);
-            gemv_acc(&self.qm, n, q, -1.0, &self.tmp2[..q], &mut self.zy[..n]);
-            for k in 0..q {
-                self.dv[k] += self.tmp2[k];
-            }
-            d2 = norm2(&self.zy[..n]);
-        }
+        let (dm, d2) = orthogonalize(&self.qm, q, &mut self.zy[..n], &mut self.dv, &mut self.tmp2);
         self.d2 = d2;
         self.dm = dm;
     }
@@ -910,22 +896,9 @@ impl ActiveSetSolver {
                 self.normal_into(self.active[cand - n], &mut w);
                 self.dep_tol * norm2(&w[..n])
             };
-            let n0 = norm2(&w[..n]);
-            if n0 > tol {
-                let mut nw = n0;
-                // Modified Gram-Schmidt; again when it cancelled most of w (Rutishauser's test).
-                for _ in 0..2 {
-                    for k in 0..rank {
-                        let bk = &self.nb[k * n..k * n + n];
-                        let c = dot(bk, &w[..n]);
-                        axpy(-c, bk, &mut w[..n]);
-                    }
-                    let before = nw;
-                    nw = norm2(&w[..n]);
-                    if nw >= 0.1 * before {
-                        break;
-                    }
-                }
+            if norm2(&w[..n]) > tol {
+                let (_, nw) =
+                    orthogonalize(&self.nb, rank, &mut w[..n], &mut self.rv, &mut self.tmp2);
                 if nw > tol {
                     let inv = 1.0 / nw;
                     for (o, v) in self.nb[rank * n..rank * n + n].iter_mut().zip(&w[..n]) {
