@@ -363,32 +363,61 @@ simd_dispatch! {
 }
 
 /// Adds the rows sqrt(eps) e_j^T (j = 0..n) to the upper triangular R (n x n, ld n) by rotations: on return
-/// R^T R is the old R^T R + eps I.
+/// R^T R is the old R^T R + eps I. `row` (n) and `rt` (n x n) are scratch.
 #[inline(always)]
-fn add_tikhonov_body(r: &mut [f64], n: usize, eps: f64, row: &mut [f64]) {
+fn add_tikhonov_body(r: &mut [f64], n: usize, eps: f64, row: &mut [f64], rt: &mut [f64]) {
     let se = eps.sqrt();
+    if n < BLOCKED_MIN {
+        // Small R: rotate in place, walking its columns (the transposes below would cost more).
+        for j in 0..n {
+            row[j..n].fill(0.0);
+            row[j] = se;
+            for k in j..n {
+                if row[k] == 0.0 {
+                    continue;
+                }
+                let (c, s, h) = givens(r[k * n + k], row[k]);
+                r[k * n + k] = h;
+                row[k] = 0.0;
+                for l in k + 1..n {
+                    let (a, b) = (r[l * n + k], row[l]);
+                    r[l * n + k] = c * a + s * b;
+                    row[l] = c * b - s * a;
+                }
+            }
+        }
+        return;
+    }
+    // Rotations combine rows, so they run on R's transpose (row-major R): each rotation is then two contiguous
+    // slices, in vector lanes, instead of two strided walks down R's columns. The arithmetic is the same.
     for j in 0..n {
-        row[..n].fill(0.0);
+        for i in 0..=j {
+            rt[i * n + j] = r[j * n + i];
+        }
+    }
+    for j in 0..n {
+        row[j..n].fill(0.0);
         row[j] = se;
         for k in j..n {
             if row[k] == 0.0 {
                 continue;
             }
-            let (c, s, h) = givens(r[k * n + k], row[k]);
-            r[k * n + k] = h;
+            let (c, s, h) = givens(rt[k * n + k], row[k]);
+            rt[k * n + k] = h;
             row[k] = 0.0;
-            for l in k + 1..n {
-                let (a, b) = (r[l * n + k], row[l]);
-                r[l * n + k] = c * a + s * b;
-                row[l] = c * b - s * a;
-            }
+            rotate(c, s, &mut rt[k * n + k + 1..k * n + n], &mut row[k + 1..n]);
+        }
+    }
+    for j in 0..n {
+        for i in 0..=j {
+            r[j * n + i] = rt[i * n + j];
         }
     }
 }
 
 simd_dispatch! {
     /// [`add_tikhonov_body`], compiled for the baseline and for AVX2.
-    pub fn add_tikhonov(r: &mut [f64], n: usize, eps: f64, row: &mut [f64]) => add_tikhonov_body
+    pub fn add_tikhonov(r: &mut [f64], n: usize, eps: f64, row: &mut [f64], rt: &mut [f64]) => add_tikhonov_body
 }
 
 /// Rotates columns a and b (a < b) of the column-major matrix `m` with leading dimension ld.
@@ -467,6 +496,28 @@ mod tests {
                     (rx - b[i]).abs() <= 1e-13 * (scale + b[i].abs()),
                     "R x = b, n={n}"
                 );
+            }
+            // The Tikhonov rows: R_e^T R_e = R^T R + eps I, on both sides of BLOCKED_MIN.
+            let rsq = upper(n, n, 3 * n as u64);
+            let eps = 0.25;
+            let (mut e1, mut e2) = (rsq.clone(), rsq.clone());
+            let (mut row, mut rt) = (vec![0.0; n], vec![0.0; n * n]);
+            add_tikhonov(&mut e1, n, eps, &mut row, &mut rt);
+            add_tikhonov_body(&mut e2, n, eps, &mut row, &mut rt);
+            assert_eq!(e1, e2, "add_tikhonov n={n}");
+            for a in 0..n {
+                for b in 0..n {
+                    let old: f64 = (0..n).map(|i| rsq[a * n + i] * rsq[b * n + i]).sum();
+                    let new: f64 = (0..n).map(|i| e1[a * n + i] * e1[b * n + i]).sum();
+                    let want = old + if a == b { eps } else { 0.0 };
+                    assert!(
+                        (new - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                        "R_e^T R_e n={n}"
+                    );
+                    if a > b {
+                        assert_eq!(e1[b * n + a], 0.0, "R_e upper triangular n={n}");
+                    }
+                }
             }
             for start in [0, n / 3, n.saturating_sub(1)] {
                 let mut b = data(n, 7);

@@ -576,7 +576,8 @@ impl ActiveSetSolver {
         grow(&mut self.tmp, n.max(me) + n + 1);
         grow(&mut self.tmp2, n + 1);
         if rank_def {
-            add_tikhonov(&mut self.re, n, eps, &mut self.tmp);
+            grow(&mut self.rr, n * n);
+            add_tikhonov(&mut self.re, n, eps, &mut self.tmp, &mut self.rr);
         }
         grow(&mut self.qm, n * n);
         grow(&mut self.nb, n * n);
