@@ -26,8 +26,10 @@ fn householder_qr_body(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
         }
         // v = col + sign(col0) alpha e0, stored in col; R_kk = -sign(col0) alpha.
         let beta = if col[0] >= 0.0 { -alpha } else { alpha };
+        // ||v||^2 = (x0 - beta)^2 + (alpha^2 - x0^2) = 2 alpha (alpha + |x0|): no second pass over v, and no
+        // cancellation (beta has the sign opposite to x0).
+        let vtv = 2.0 * alpha * (alpha + col[0].abs());
         col[0] -= beta;
-        let vtv = col[0] * col[0] + dot(&col[1..], &col[1..]);
         if vtv == 0.0 {
             col[0] = beta;
             continue;

@@ -314,6 +314,10 @@ impl ActiveSetSolver {
     fn solve_eqp(&mut self) {
         let n = self.n;
         let q = self.active.len();
+        if q == 0 {
+            self.x[..n].copy_from_slice(&self.xunc[..n]);
+            return;
+        }
         for j in 0..q {
             let id = self.active[j];
             let b = self.rhs(id);
@@ -1024,8 +1028,20 @@ impl ActiveSetSolver {
         for (r, g) in res.iter_mut().zip(&self.g[..k]) {
             *r = -g;
         }
-        for j in 0..n {
-            axpy(self.x[j], &self.r[j * n..j * n + (j + 1).min(k)], res);
+        // R x by blocks of four columns, each over the rows down to the block's last diagonal entry.
+        let mut j0 = 0;
+        while j0 < n {
+            let j1 = (j0 + 4).min(n);
+            let rows = j1.min(k);
+            gemv_acc(
+                &self.r[j0 * n..],
+                n,
+                j1 - j0,
+                1.0,
+                &self.x[j0..j1],
+                &mut res[..rows],
+            );
+            j0 = j1;
         }
         dot(res, res) + self.rss
     }
