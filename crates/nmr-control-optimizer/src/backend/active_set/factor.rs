@@ -371,23 +371,7 @@ fn add_tikhonov_body(r: &mut [f64], n: usize, eps: f64, row: &mut [f64], rt: &mu
     let se = eps.sqrt();
     if n < BLOCKED_MIN {
         // Small R: rotate in place, walking its columns (the transposes below would cost more).
-        for j in 0..n {
-            row[j..n].fill(0.0);
-            row[j] = se;
-            for k in j..n {
-                if row[k] == 0.0 {
-                    continue;
-                }
-                let (c, s, h) = givens(r[k * n + k], row[k]);
-                r[k * n + k] = h;
-                row[k] = 0.0;
-                for l in k + 1..n {
-                    let (a, b) = (r[l * n + k], row[l]);
-                    r[l * n + k] = c * a + s * b;
-                    row[l] = c * b - s * a;
-                }
-            }
-        }
+        tikhonov_rotations::<false>(r, n, se, row);
         return;
     }
     // Rotations combine rows, so they run on R's transpose (row-major R): each rotation is then two contiguous
@@ -397,6 +381,19 @@ fn add_tikhonov_body(r: &mut [f64], n: usize, eps: f64, row: &mut [f64], rt: &mu
             rt[i * n + j] = r[j * n + i];
         }
     }
+    tikhonov_rotations::<true>(rt, n, se, row);
+    for j in 0..n {
+        for i in 0..=j {
+            r[j * n + i] = rt[i * n + j];
+        }
+    }
+}
+
+/// The rotations of add_tikhonov on the upper triangle of `m`, stored column-major (entry (k, l) at l n + k)
+/// or, with ROW_MAJOR, row-major (at k n + l, contiguous along a row, so the inner loop vectorises).
+#[inline(always)]
+fn tikhonov_rotations<const ROW_MAJOR: bool>(m: &mut [f64], n: usize, se: f64, row: &mut [f64]) {
+    let at = |k: usize, l: usize| if ROW_MAJOR { k * n + l } else { l * n + k };
     for j in 0..n {
         row[j..n].fill(0.0);
         row[j] = se;
@@ -404,15 +401,18 @@ fn add_tikhonov_body(r: &mut [f64], n: usize, eps: f64, row: &mut [f64], rt: &mu
             if row[k] == 0.0 {
                 continue;
             }
-            let (c, s, h) = givens(rt[k * n + k], row[k]);
-            rt[k * n + k] = h;
+            let (c, s, h) = givens(m[at(k, k)], row[k]);
+            m[at(k, k)] = h;
             row[k] = 0.0;
-            rotate(c, s, &mut rt[k * n + k + 1..k * n + n], &mut row[k + 1..n]);
-        }
-    }
-    for j in 0..n {
-        for i in 0..=j {
-            r[j * n + i] = rt[i * n + j];
+            if ROW_MAJOR {
+                rotate(c, s, &mut m[k * n + k + 1..k * n + n], &mut row[k + 1..n]);
+            } else {
+                for l in k + 1..n {
+                    let (a, b) = (m[at(k, l)], row[l]);
+                    m[at(k, l)] = c * a + s * b;
+                    row[l] = c * b - s * a;
+                }
+            }
         }
     }
 }
