@@ -156,7 +156,8 @@ fn rel(a: f64, b: f64) -> f64 {
 // A fixed seed: the same 64 cases on every run, so that CI is reproducible. Explore further with another
 // seed and more cases, e.g. by editing `RngSeed::Fixed` and `cases` here (3000 random cases have been run:
 // they found the rounding error in a rank-deficient solve's null space that the minimum-norm polish now
-// removes, and a duplicated-column problem on which Clarabel, the oracle, stops at its iteration limit).
+// removes, and a duplicated-column problem on which Clarabel, the oracle, stopped at its iteration limit; that
+// one and the other Clarabel failures of a sweep of 1.1 million seeds are the regression tests below).
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: 64,
@@ -258,5 +259,61 @@ proptest! {
         prop_assert!(s.x.norm_l2() <= c.x.norm_l2() + 1e-6, "||x|| {} > clarabel {}",
             s.x.norm_l2(), c.x.norm_l2());
         prop_assert!(p.as_ref().max_violation(s.x.as_ref()) < 1e-8);
+    }
+}
+
+/// A duplicated-column problem on which Clarabel once failed: Clarabel must now solve it to optimality, with
+/// the native backend's objective (to 1e-6 relative), a feasible x and multipliers that satisfy the KKT
+/// conditions.
+fn check_duplicated(seed: u64) {
+    let (_, p) = duplicated(seed);
+    let c = p.solve_with(&clarabel()).unwrap();
+    assert_eq!(c.status, Status::Optimal, "seed {seed}");
+    let s = p.solve_with(&native()).unwrap();
+    assert_eq!(s.status, Status::Optimal, "seed {seed}: native");
+    assert!(
+        rel(c.objective, s.objective) < 1e-6,
+        "seed {seed}: objective {} vs native {}",
+        c.objective,
+        s.objective
+    );
+    let viol = p.as_ref().max_violation(c.x.as_ref());
+    assert!(viol < 1e-8, "seed {seed}: violation {viol:e}");
+    if let Err(m) = kkt(&p, &c, 1e-6) {
+        panic!("seed {seed}: {m}");
+    }
+}
+
+/// Equalities only (9 columns, C of rank 2): the proximal term defeated Clarabel's KKT solve, and with only the
+/// zero cone its iterations diverged to NaN after 152 (`IterationLimit`, x zero). Now solved at Clarabel's
+/// first KKT solve and polished.
+#[test]
+fn clarabel_duplicated_column_seed_12058596844353724495() {
+    check_duplicated(12058596844353724495);
+}
+
+/// The other duplicated-column failures of Clarabel in a sweep of 1.1 million random seeds.
+#[test]
+fn clarabel_duplicated_column_regressions() {
+    for seed in [
+        // Equalities only: NaN (NumericalError), DualInfeasible then NaN, and a false PrimalInfeasible
+        // (reported as ContradictoryInequalities) after 2 and after 117 iterations.
+        16809743470181383656,
+        6132936557615639545,
+        3743643145446206227,
+        2758821570913906803,
+        // DualInfeasible on bounds and equalities; Clarabel's four-iterate cycle under equilibration (also
+        // without the copy). Solved by the retry.
+        3599151425886062596,
+        9092639686757281618,
+        // The polish held a violated row again on an inconsistent face and kept one copy's share of its
+        // multiplier; and cycled on such a face, leaving the interior point's multiplier on an inactive
+        // bound.
+        1217835022697506021,
+        4787571883745633401,
+        15085223573962776430,
+        2209401571399684871,
+    ] {
+        check_duplicated(seed);
     }
 }

@@ -22,10 +22,16 @@
 //! When C is rank deficient the optimal z is not unique; the crate's contract is the minimum-norm one. A
 //! second Clarabel solve minimises 1/2 ||z||^2 over the optimal set {z feasible : V_r^T z = V_r^T z*}
 //! (C = U_r S_r V_r^T, a thin SVD truncated at `Settings::rank_tolerance`), which is exactly the optimal set
-//! since C z is unique at the optimum. (The first solve carries a proximal term 1e-9 max_j ||c_j||^2 ||z||^2/2
-//! so that the iterates do not drift along null(C).) Its answer replaces z* only when it is feasible and its
-//! objective is within 1e-6 relative (C z is held by construction); the multipliers of the first solve stay (for a convex QP any dual optimum is complementary to
-//! any primal optimum). A problem with no objective rows is solved by the second stage alone.
+//! since C z is unique at the optimum. Its answer replaces z* only when it is feasible and its objective is
+//! within 1e-6 relative (C z is held by construction); the multipliers of the first solve stay (for a convex QP
+//! any dual optimum is complementary to any primal optimum). A problem with no objective rows is solved by the
+//! second stage alone.
+//!
+//! When there are inequality or bound rows, the first solve carries a proximal term
+//! 1e-9 max_j ||c_j||^2 ||z||^2/2 so that the iterates do not drift along null(C). Without them it does not:
+//! Clarabel's answer is then its first KKT solve, and a curvature along null(C) of the size of Clarabel's static
+//! regularisation (1e-8) defeats that solve's iterative refinement; with nothing but the zero cone the
+//! iterations that follow diverge (seen: NaN after 152 iterations on a duplicated column).
 //!
 //! # Polish
 //!
@@ -38,7 +44,18 @@
 //! `Settings::feasibility_tolerance`, the multipliers have their signs and stationarity holds to 1e-9 (a
 //! verified KKT point, hence optimal). When the first face fails, the polish starts from the rows with clearly
 //! positive multipliers and, a bounded number of times, releases a held row of the wrong sign or holds the most
-//! violated row. Skipped when the equalities are contradictory.
+//! violated row. A held row that is violated means the held rows are inconsistent (more of them than the rank
+//! of W, as a duplicated column makes likely), so the face's point is a least-squares compromise: the held
+//! inequality or bound with the largest slack at Clarabel's point is released instead. Skipped when the
+//! equalities are contradictory.
+//!
+//! # Retry
+//!
+//! A solve that ends in [`Status::IterationLimit`] is run once more with Clarabel's equilibration off, and the
+//! retry's answer is taken when it is proven (any other status); the iterations of both count. Equilibration
+//! has been seen to trap Clarabel in a cycle of four iterates (a duplicated column's problem and the same
+//! problem without the copy: relative gap between 1.4e-2 and 4.1e-2 for 200 iterations; solved in 14 without
+//! equilibration) and, with a singular C, to end in `DualInfeasible` on an objective bounded below.
 //!
 //! # Contradictions
 //!
@@ -57,12 +74,14 @@
 //!   below 1e-7 and its stationarity residual ||C^T (C z - d) - A^T lambda - E^T mu - nu||_inf is below 1e-7
 //!   times the scale of the data; otherwise [`Status::IterationLimit`] with the last iterate.
 //! - `PrimalInfeasible`, `AlmostPrimalInfeasible` -> [`Status::ContradictoryInequalities`] (x zero);
-//!   `conflicting` holds the rows whose certificate dual is clearly positive (see `certificate`).
+//!   `conflicting` holds the rows whose certificate dual is clearly positive (see `certificate`). Only with
+//!   inequality or bound rows: without them the (consistent or projected) equalities are feasible, and the
+//!   claim, seen with a singular C, is a numerical failure (as below).
 //!   When such a point (or even a `Solved` one) violates the constraints by more than 1e-7, the strongly
 //!   convex feasibility problem min ||z||^2 is solved as well, and its infeasibility certificate, if it finds one, makes the status a contradiction
 //!   (Clarabel can miss an infeasibility when C is singular).
-//! - everything else (`DualInfeasible` cannot happen since the objective is bounded below) ->
-//!   [`Status::IterationLimit`] with x zero.
+//! - everything else (`DualInfeasible` cannot hold since the objective is bounded below, but has been seen
+//!   with a singular C) -> [`Status::IterationLimit`] with x zero.
 //!
 //! x is never NaN: a non-finite iterate is replaced by zero with [`Status::IterationLimit`].
 
@@ -87,6 +106,20 @@ const ACTIVE_TOLERANCE: f64 = 1e-7;
 
 /// Acceptance threshold of an `AlmostSolved` answer (violation and relative stationarity).
 const ALMOST_TOLERANCE: f64 = 1e-7;
+
+/// How one attempt configures Clarabel; see the module docs (Retry).
+#[derive(Clone, Copy, Debug)]
+struct Tuning {
+    /// Clarabel's Ruiz equilibration of the KKT system.
+    equilibrate: bool,
+}
+
+impl Tuning {
+    /// The first attempt: Clarabel's defaults.
+    const DEFAULT: Tuning = Tuning { equilibrate: true };
+    /// The retry after an unproven first attempt.
+    const RETRY: Tuning = Tuning { equilibrate: false };
+}
 
 /// Clarabel's workspace. Clarabel's solver object is rebuilt on every solve (it is the cross-check, not the
 /// real-time path), so the workspace holds nothing between solves.
@@ -128,7 +161,7 @@ fn col_to_vec(c: faer::ColRef<'_, f64>) -> Vec<f64> {
 }
 
 /// Builds the conic program and runs Clarabel.
-fn run(obj: Objective<'_>, rows: &Rows<'_>, s: &Settings) -> Result<Outcome, Error> {
+fn run(obj: Objective<'_>, rows: &Rows<'_>, s: &Settings, t: Tuning) -> Result<Outcome, Error> {
     let p = rows.p;
     let n = p.num_vars();
     let me = p.e.nrows();
@@ -242,6 +275,7 @@ fn run(obj: Objective<'_>, rows: &Rows<'_>, s: &Settings) -> Result<Outcome, Err
         tol_gap_abs: tol,
         tol_gap_rel: tol,
         tol_feas: tol,
+        equilibrate_enable: t.equilibrate,
         ..DefaultSettings::default()
     };
     let mut solver = DefaultSolver::new(&pm, &q, &am, &b, &cones, settings)
@@ -316,7 +350,7 @@ fn deficient_row_space(c: MatRef<'_, f64>, s: &Settings) -> Option<Mat<f64>> {
 }
 
 /// The row kinds held as equalities by the polish.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, PartialEq)]
 enum Held {
     Eq(usize),
     Ineq(usize),
@@ -505,8 +539,13 @@ fn polish(p: ProblemRef<'_>, s: &Settings, out: &mut Solution) -> bool {
         let Some((z, y, stat)) = face_solve(p, &held, s.rank_tolerance) else {
             continue;
         };
-        // The multipliers' signs: a held row of the wrong sign is released (one at a time) and the face
-        // solved again; a violated row is held next.
+        // A held row that is violated means the held rows are inconsistent (W rank deficient and w outside
+        // its range, e.g. more rows than a duplicated column leaves room for): the face's point is a
+        // least-squares compromise and its multipliers mean nothing. The held row farthest from active at
+        // Clarabel's point is released (holding the violated row twice would only reweight it). Otherwise a
+        // held row of the wrong sign is released (one at a time) and the face solved again; a violated row is
+        // held next.
+        let violated = most_violated(p, &z, feas);
         let ymax = y.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         let sign_tol = 1e-9 * (1.0 + ymax);
         let wrong = held.iter().zip(&y).position(|(h, &v)| match h {
@@ -514,15 +553,22 @@ fn polish(p: ProblemRef<'_>, s: &Settings, out: &mut Solution) -> bool {
             Held::Ineq(_) | Held::Lower(_) => v < -sign_tol,
             Held::Upper(_) => v > sign_tol,
         });
-        if let Some(w) = wrong {
+        let release = match violated {
+            Some(v) if held.contains(&v) => match loosest(p, &held, v, &out.x) {
+                Some(r) => Some(r),
+                None => continue,
+            },
+            _ => wrong,
+        };
+        if let Some(r) = release {
             if queue.is_empty() {
                 let mut next = held.clone();
-                next.remove(w);
+                next.remove(r);
                 queue.push(next);
             }
             continue;
         }
-        if let Some(v) = most_violated(p, &z, feas) {
+        if let Some(v) = violated {
             if queue.is_empty() {
                 let mut next = held.clone();
                 next.push(v);
@@ -554,10 +600,11 @@ fn polish(p: ProblemRef<'_>, s: &Settings, out: &mut Solution) -> bool {
         out.inequality_multipliers.fill(0.0);
         out.equality_multipliers.fill(0.0);
         out.bound_multipliers.fill(0.0);
+        // Summed as in W^T y (the two bounds of a variable share nu).
         for (h, &v) in held.iter().zip(&y) {
             match *h {
-                Held::Eq(i) => out.equality_multipliers[i] = v,
-                Held::Ineq(i) => out.inequality_multipliers[i] = v.max(0.0),
+                Held::Eq(i) => out.equality_multipliers[i] += v,
+                Held::Ineq(i) => out.inequality_multipliers[i] += v.max(0.0),
                 Held::Lower(j) => out.bound_multipliers[j] += v.max(0.0),
                 Held::Upper(j) => out.bound_multipliers[j] += v.min(0.0),
             }
@@ -565,6 +612,27 @@ fn polish(p: ProblemRef<'_>, s: &Settings, out: &mut Solution) -> bool {
         return true;
     }
     false
+}
+
+/// The position in `held` of the inequality or bound row, other than `keep`, with the largest normalised slack
+/// at z (equalities are never released).
+fn loosest(p: ProblemRef<'_>, held: &[Held], keep: Held, z: &Col<f64>) -> Option<usize> {
+    let mut best: Option<(usize, f64)> = None;
+    for (k, h) in held.iter().enumerate() {
+        if *h == keep {
+            continue;
+        }
+        let slack = match *h {
+            Held::Eq(_) => continue,
+            Held::Ineq(i) => row_slack(p.a, p.b[i], i, z),
+            Held::Lower(j) => z[j] - p.lower[j],
+            Held::Upper(j) => p.upper[j] - z[j],
+        };
+        if best.is_none_or(|(_, s)| slack > s) {
+            best = Some((k, slack));
+        }
+    }
+    best.map(|(k, _)| k)
 }
 
 /// The most violated row at z (normalised), if any is violated beyond `tol`.
@@ -680,23 +748,60 @@ impl ClarabelSolver {
             return Ok(());
         }
 
+        self.attempt(p, s, &f_used, eq.as_ref(), Tuning::DEFAULT, out)?;
+        // Unproven: once more without equilibration (see the module docs, Retry).
+        if out.status == Status::IterationLimit {
+            let mut retry = Solution::default();
+            self.attempt(p, s, &f_used, eq.as_ref(), Tuning::RETRY, &mut retry)?;
+            let iterations = out.iterations + retry.iterations;
+            if retry.status != Status::IterationLimit {
+                std::mem::swap(out, &mut retry);
+            }
+            out.iterations = iterations;
+        }
+        Ok(())
+    }
+
+    /// One attempt at a problem with at least one variable, with the equalities' right-hand side `f_used`
+    /// (f, or its projection onto range(E) when `eq`, the projection and its residual, says they are
+    /// contradictory) and Clarabel tuned by `t`.
+    fn attempt(
+        &mut self,
+        p: ProblemRef<'_>,
+        s: &Settings,
+        f_used: &[f64],
+        eq: Option<&(Vec<f64>, Vec<f64>)>,
+        t: Tuning,
+        out: &mut Solution,
+    ) -> Result<(), Error> {
+        let n = p.num_vars();
+        let (me, ma) = (p.e.nrows(), p.a.nrows());
+        out.reset(n, ma, me);
+        let eq_conflict = eq.is_some();
         let rows = Rows {
             p,
-            f: &f_used,
+            f: f_used,
             extra: None,
         };
         let null_space = deficient_row_space(p.c, s);
         let no_objective = null_space.as_ref().is_some_and(|v| v.nrows() == 0);
 
+        // Rows in the nonnegative cone; with none the problem is feasible (E z = f is consistent or projected).
+        let cone_rows = ma
+            + (0..n).filter(|&j| p.lower[j].is_finite()).count()
+            + (0..n).filter(|&j| p.upper[j].is_finite()).count();
+
         // Stage 1: the least-squares problem (skipped when the objective is identically zero).
         let d = col_to_vec(p.d);
         let first = if no_objective {
-            run(Objective::MinNorm, &rows, s)?
+            run(Objective::MinNorm, &rows, s, t)?
         } else {
             // With a rank-deficient C the interior point drifts along null(C) (seen: 1e13 on a duplicated
             // column); a proximal term of 1e-9 times the largest diagonal entry of C^T C holds it. Its bias
-            // is below Clarabel's tolerance, and the second stage and the polish remove it.
-            let reg = if null_space.is_some() {
+            // is below Clarabel's tolerance, and the second stage and the polish remove it. Not without cone
+            // rows: there is no interior point to drift, and the term, below Clarabel's static regularisation,
+            // spoils its KKT solve (seen: NaN after 152 iterations on a duplicated column).
+            let reg = if null_space.is_some() && cone_rows > 0 {
                 let dmax = (0..n)
                     .map(|j| (0..p.c.nrows()).map(|i| p.c[(i, j)].powi(2)).sum::<f64>())
                     .fold(1.0, f64::max);
@@ -704,7 +809,7 @@ impl ClarabelSolver {
             } else {
                 0.0
             };
-            run(Objective::LeastSquares(p.c, &d, reg), &rows, s)?
+            run(Objective::LeastSquares(p.c, &d, reg), &rows, s, t)?
         };
         out.iterations = first.iterations;
 
@@ -716,13 +821,15 @@ impl ClarabelSolver {
         }
 
         match first.status {
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+                if cone_rows > 0 =>
+            {
                 out.status = if eq_conflict {
                     Status::ContradictoryBoth
                 } else {
                     Status::ContradictoryInequalities
                 };
-                self.certificate(p, &first.z, eq.as_ref().map(|e| &e.1[..]), out);
+                self.certificate(p, &first.z, eq.map(|e| &e.1[..]), out);
                 out.x.fill(0.0);
                 out.objective = p.objective(out.x.as_ref());
                 return Ok(());
@@ -754,10 +861,10 @@ impl ClarabelSolver {
                 .collect();
             let rows2 = Rows {
                 p,
-                f: &f_used,
+                f: f_used,
                 extra: Some((v.as_ref(), &target)),
             };
-            let second = run(Objective::MinNorm, &rows2, s)?;
+            let second = run(Objective::MinNorm, &rows2, s, t)?;
             out.iterations += second.iterations;
             if second.status == SolverStatus::Solved && all_finite(&second.x) {
                 let z2 = Col::from_fn(n, |j| second.x[j]);
@@ -781,7 +888,7 @@ impl ClarabelSolver {
         } else {
             Status::Optimal
         };
-        if let Some((_, r)) = &eq {
+        if let Some((_, r)) = eq {
             let rmax = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             out.conflicting.extend(
                 (0..me)
@@ -793,7 +900,7 @@ impl ClarabelSolver {
         // problem it has been seen to report Solved at x ~ 1e9 with violations of 0.3. So a point that
         // violates the constraints is never taken as optimal, whatever the status.
         let pf = ProblemRef {
-            f: faer::ColRef::from_slice(&f_used),
+            f: faer::ColRef::from_slice(f_used),
             ..p
         };
         let viol = pf.max_violation(out.x.as_ref());
@@ -808,7 +915,7 @@ impl ClarabelSolver {
                 // Clarabel can miss an infeasibility when C is singular (seen: AlmostSolved at x ~ 1e9);
                 // the strongly convex feasibility problem min ||z||^2 tells.
                 if viol > ALMOST_TOLERANCE && !no_objective {
-                    let check = run(Objective::MinNorm, &rows, s)?;
+                    let check = run(Objective::MinNorm, &rows, s, t)?;
                     out.iterations += check.iterations;
                     if matches!(
                         check.status,
@@ -822,7 +929,7 @@ impl ClarabelSolver {
                         } else {
                             Status::ContradictoryInequalities
                         };
-                        self.certificate(p, &check.z, eq.as_ref().map(|e| &e.1[..]), out);
+                        self.certificate(p, &check.z, eq.map(|e| &e.1[..]), out);
                         out.objective = p.objective(out.x.as_ref());
                         return Ok(());
                     }
