@@ -317,3 +317,51 @@ fn clarabel_duplicated_column_regressions() {
         check_duplicated(seed);
     }
 }
+
+/// Problems (C with one row, and the same with a duplicated column) that the native backend once reported
+/// contradictory: R's largest diagonal entry, which scaled the rank test and the Tikhonov term, was tiny
+/// (C = [1e-4, 0.6]) while C was not. The native answer must be optimal, match Clarabel's objective, be
+/// feasible, and (for the duplicated problem) be no longer than Clarabel's x.
+#[test]
+fn native_one_row_c_regressions() {
+    for seed in [
+        1925749938013888779u64,
+        16802773071552274885,
+        10658183645624399260,
+        14340415058458974016,
+        16344467045915789755,
+        5203086338039438253,
+        15025513865186870588,
+        2680542336845453836,
+        6114355390397449530,
+        2130093786785475214,
+        4508530959027461556,
+        6289077511828103108,
+        16558846513290767570,
+        11706452998609828244,
+    ] {
+        let (p0, p) = duplicated(seed);
+        for (name, q) in [("original", &p0), ("duplicated", &p)] {
+            let s = q.solve_with(&native()).unwrap();
+            let c = q.solve_with(&clarabel()).unwrap();
+            assert_eq!(s.status, Status::Optimal, "seed {seed} ({name})");
+            assert_eq!(c.status, Status::Optimal, "seed {seed} ({name}): oracle");
+            assert!(
+                rel(s.objective, c.objective) < 1e-6,
+                "seed {seed} ({name}): objective {} vs clarabel {}",
+                s.objective,
+                c.objective
+            );
+            assert!(
+                q.as_ref().max_violation(s.x.as_ref()) < 1e-8,
+                "seed {seed} ({name})"
+            );
+            assert!(
+                s.x.norm_l2() <= c.x.norm_l2() + 1e-6,
+                "seed {seed} ({name}): ||x|| {} > clarabel {}",
+                s.x.norm_l2(),
+                c.x.norm_l2()
+            );
+        }
+    }
+}

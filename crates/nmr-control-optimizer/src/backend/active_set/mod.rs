@@ -561,12 +561,15 @@ impl ActiveSetSolver {
         grow(&mut self.r, n * n);
         grow(&mut self.g, n);
         self.factor_objective();
+        // The scale of R is its largest column norm (= C's largest column norm), not its largest diagonal
+        // entry: without pivoting a diagonal can be tiny while its row is not (C = [1e-4, 0.6] gives
+        // R_11 = 1e-4), and a Tikhonov term scaled by such a diagonal leaves R_e so close to singular that
+        // independent constraints look dependent (a feasible problem was reported contradictory).
         let mut rmax: f64 = 0.0;
         let mut rmin = f64::INFINITY;
         for j in 0..n {
-            let v = self.r[j * n + j].abs();
-            rmax = rmax.max(v);
-            rmin = rmin.min(v);
+            rmax = rmax.max(norm2(&self.r[j * n..j * n + j + 1]));
+            rmin = rmin.min(self.r[j * n + j].abs());
         }
         let rank_def = n > 0 && (rmax == 0.0 || rmin <= s.rank_tolerance * rmax);
         self.r_max = rmax;
