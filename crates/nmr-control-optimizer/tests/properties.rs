@@ -262,21 +262,28 @@ proptest! {
     }
 }
 
+/// Solves p with the native backend and with Clarabel; both must be optimal with the same objective (1e-6
+/// relative). Returns (native, Clarabel).
+fn both_optimal(p: &Problem, what: &str) -> (Solution, Solution) {
+    let s = p.solve_with(&native()).unwrap();
+    let c = p.solve_with(&clarabel()).unwrap();
+    assert_eq!(s.status, Status::Optimal, "{what}: native");
+    assert_eq!(c.status, Status::Optimal, "{what}: clarabel");
+    assert!(
+        rel(s.objective, c.objective) < 1e-6,
+        "{what}: objective {} (native) vs {} (clarabel)",
+        s.objective,
+        c.objective
+    );
+    (s, c)
+}
+
 /// A duplicated-column problem on which Clarabel once failed: Clarabel must now solve it to optimality, with
 /// the native backend's objective (to 1e-6 relative), a feasible x and multipliers that satisfy the KKT
 /// conditions.
 fn check_duplicated(seed: u64) {
     let (_, p) = duplicated(seed);
-    let c = p.solve_with(&clarabel()).unwrap();
-    assert_eq!(c.status, Status::Optimal, "seed {seed}");
-    let s = p.solve_with(&native()).unwrap();
-    assert_eq!(s.status, Status::Optimal, "seed {seed}: native");
-    assert!(
-        rel(c.objective, s.objective) < 1e-6,
-        "seed {seed}: objective {} vs native {}",
-        c.objective,
-        s.objective
-    );
+    let (_, c) = both_optimal(&p, &format!("seed {seed}"));
     let viol = p.as_ref().max_violation(c.x.as_ref());
     assert!(viol < 1e-8, "seed {seed}: violation {viol:e}");
     if let Err(m) = kkt(&p, &c, 1e-6) {
@@ -342,16 +349,7 @@ fn native_one_row_c_regressions() {
     ] {
         let (p0, p) = duplicated(seed);
         for (name, q) in [("original", &p0), ("duplicated", &p)] {
-            let s = q.solve_with(&native()).unwrap();
-            let c = q.solve_with(&clarabel()).unwrap();
-            assert_eq!(s.status, Status::Optimal, "seed {seed} ({name})");
-            assert_eq!(c.status, Status::Optimal, "seed {seed} ({name}): oracle");
-            assert!(
-                rel(s.objective, c.objective) < 1e-6,
-                "seed {seed} ({name}): objective {} vs clarabel {}",
-                s.objective,
-                c.objective
-            );
+            let (s, c) = both_optimal(q, &format!("seed {seed} ({name})"));
             assert!(
                 q.as_ref().max_violation(s.x.as_ref()) < 1e-8,
                 "seed {seed} ({name})"
