@@ -894,17 +894,18 @@ impl ActiveSetSolver {
                 break;
             }
             let mut w = std::mem::take(&mut self.tmp);
-            let tol = if cand < n {
+            let is_row = cand < n;
+            if is_row {
                 w[..n].fill(0.0);
                 for j in cand..n {
                     w[j] = self.r[j * n + cand];
                 }
-                tol_r
             } else {
                 self.normal_into(self.active[cand - n], &mut w);
-                self.dep_tol * norm2(&w[..n])
-            };
-            if norm2(&w[..n]) > tol {
+            }
+            let n0 = norm2(&w[..n]);
+            let tol = if is_row { tol_r } else { self.dep_tol * n0 };
+            if n0 > tol {
                 let (_, nw) =
                     orthogonalize(&self.nb, rank, &mut w[..n], &mut self.rv, &mut self.tmp2);
                 if nw > tol {
