@@ -124,6 +124,44 @@ fn duplicated(seed: u64) -> (Problem, Problem) {
     (p0, p)
 }
 
+/// A solve warm-started from p's answer and a cold solve of a perturbed p agree.
+fn warm_cold(seed: u64) -> Result<(), TestCaseError> {
+    let p = feasible(seed);
+    let mut r = Rng(seed.rotate_left(17));
+    let mut q = p.clone();
+    for i in 0..q.c.nrows() {
+        for j in 0..q.c.ncols() {
+            q.c[(i, j)] += r.uniform(-1e-2, 1e-2);
+        }
+    }
+    for i in 0..q.a.nrows() {
+        for j in 0..q.a.ncols() {
+            q.a[(i, j)] += r.uniform(-1e-2, 1e-2);
+        }
+        q.b[i] -= 0.05;
+    }
+    let mut warm = Solver::new(native()).unwrap();
+    let mut s = Solution::default();
+    warm.solve(p.as_ref(), &mut s).unwrap();
+    warm.solve(q.as_ref(), &mut s).unwrap();
+    let mut cold_solver = Solver::new(nmr_control_optimizer::Settings {
+        warm_start: false,
+        ..native()
+    })
+    .unwrap();
+    let mut cold = Solution::default();
+    cold_solver.solve(q.as_ref(), &mut cold).unwrap();
+    prop_assert_eq!(s.status, cold.status);
+    if s.status.is_optimal() {
+        prop_assert!(rel(s.objective, cold.objective) < 1e-9);
+        let dx = (0..q.num_vars())
+            .map(|j| (s.x[j] - cold.x[j]).abs())
+            .fold(0.0, f64::max);
+        prop_assert!(dx < 1e-7, "warm and cold x differ by {}", dx);
+    }
+    Ok(())
+}
+
 /// An infeasible problem is reported infeasible by the backend, with named rows that admit no point on
 /// their own (checked by Clarabel).
 fn check_infeasible(
@@ -202,37 +240,7 @@ proptest! {
 
     #[test]
     fn warm_and_cold_starts_agree(seed in any::<u64>()) {
-        let p = feasible(seed);
-        let mut r = Rng(seed.rotate_left(17));
-        let mut q = p.clone();
-        for i in 0..q.c.nrows() {
-            for j in 0..q.c.ncols() {
-                q.c[(i, j)] += r.uniform(-1e-2, 1e-2);
-            }
-        }
-        for i in 0..q.a.nrows() {
-            for j in 0..q.a.ncols() {
-                q.a[(i, j)] += r.uniform(-1e-2, 1e-2);
-            }
-            q.b[i] -= 0.05;
-        }
-        let mut warm = Solver::new(native()).unwrap();
-        let mut s = Solution::default();
-        warm.solve(p.as_ref(), &mut s).unwrap();
-        warm.solve(q.as_ref(), &mut s).unwrap();
-        let mut cold_solver = Solver::new(nmr_control_optimizer::Settings {
-            warm_start: false,
-            ..native()
-        })
-        .unwrap();
-        let mut cold = Solution::default();
-        cold_solver.solve(q.as_ref(), &mut cold).unwrap();
-        prop_assert_eq!(s.status, cold.status);
-        if s.status.is_optimal() {
-            prop_assert!(rel(s.objective, cold.objective) < 1e-9);
-            let dx = (0..q.num_vars()).map(|j| (s.x[j] - cold.x[j]).abs()).fold(0.0, f64::max);
-            prop_assert!(dx < 1e-7, "warm and cold x differ by {}", dx);
-        }
+        warm_cold(seed)?;
     }
 
     #[test]
@@ -362,4 +370,30 @@ fn native_one_row_c_regressions() {
             );
         }
     }
+}
+
+/// Feasible problems that the native backend once reported contradictory, and an infeasible one whose
+/// certificate named rows that are feasible on their own. All have a rank-deficient C, so R_e carries the
+/// Tikhonov term and is conditioned about 1e5: through R_e^{-T} an independent normal looked dependent
+/// (feasible(13839771645003896584): four normals of singular values down to 1.6e-5 gave a relative remainder
+/// of 3e-10), or a vertex that ill-conditioned left a rounding-level violation (7.5e-10 against multipliers
+/// of 5e5) that its certificate could not prove.
+#[test]
+fn native_false_contradiction_regressions() {
+    let (p0, p) = duplicated(10080515197839072735);
+    for (what, q) in [
+        ("duplicated(10080515197839072735), original", p0),
+        ("duplicated(10080515197839072735), duplicated", p),
+        (
+            "feasible(13839771645003896584)",
+            feasible(13839771645003896584),
+        ),
+    ] {
+        let (s, _) = both_optimal(&q, what);
+        assert!(q.as_ref().max_violation(s.x.as_ref()) < 1e-8, "{what}");
+        if let Err(m) = kkt(&q, &s, 1e-8) {
+            panic!("{what}: {m}");
+        }
+    }
+    check_infeasible("native", native(), 16028938544892036638).unwrap();
 }

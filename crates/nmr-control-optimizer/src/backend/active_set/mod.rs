@@ -25,7 +25,11 @@
 //!    rows and separates degenerate vertices from infeasibility.
 //! 4. A violated constraint whose normal lies in the span of the active normals, with no active inequality
 //!    whose multiplier can shrink, proves infeasibility: its normal and the active ones combine to a Farkas
-//!    certificate (reported in `Solution::conflicting`).
+//!    certificate (reported in `Solution::conflicting`). Two checks guard that verdict, because the images
+//!    m distort angles by R_e's conditioning: the dependence is confirmed on the normals themselves
+//!    (`spans_normal`), and the violation must exceed the certificate's own rounding error
+//!    (`certificate_significant`); a violation below it, at an ill-conditioned vertex, is accepted as met
+//!    until the active set changes.
 //! 5. Warm start: the previous active set is re-added (dependent or now invalid constraints are skipped), the
 //!    equality-constrained optimum is computed, and negative multipliers are dropped one at a time before the
 //!    iterations continue. It is only a hint: cold and warm solves reach the same optimum.
@@ -55,6 +59,8 @@ use kernels::{axpy, dot, gemv_acc, gemv_t, givens, norm2, orthogonalize};
 const TIKHONOV: f64 = 1e-10;
 /// Maximum number of proximal-point passes for a rank-deficient C.
 const MAX_PASSES: usize = 100;
+/// A proof of infeasibility must exceed this many units of rounding (f64::EPSILON) of its own terms.
+const CERTIFICATE_ROUNDING: f64 = 1e3;
 /// Proximal passes stop when ||R (z_{k+1} - z_k)|| is below this times the scale of R z and g.
 const PASS_TOL: f64 = 1e-13;
 
@@ -147,6 +153,10 @@ pub struct ActiveSetSolver {
     max_iterations: usize,
     feas_tol: f64,
     dep_tol: f64,
+    /// Violated constraints accepted as met on the current active set, because their proof of infeasibility
+    /// was within its own rounding error (`certificate_significant`); valid while `iterations == accepted_at`.
+    accepted: Vec<usize>,
+    accepted_at: usize,
 }
 
 /// out = A z - b for the column-major A (b.len() rows, z.len() columns), by columns four per sweep: contiguous,
@@ -405,7 +415,7 @@ impl ActiveSetSolver {
                 let nrm = self.a_row_norm(i);
                 if -s > self.feas_tol * (nrm + self.bvec[i].abs()) {
                     let v = if nrm > 0.0 { -s / nrm } else { -s };
-                    if v > worst {
+                    if v > worst && !self.is_accepted(i) {
                         worst = v;
                         best = Some((i, s));
                     }
@@ -417,7 +427,8 @@ impl ActiveSetSolver {
             let lo = self.lo[j];
             if lo > f64::NEG_INFINITY && !self.is_active[ma + j] {
                 let s = xj - lo;
-                if -s > self.feas_tol * (1.0 + lo.abs()) && -s > worst {
+                if -s > self.feas_tol * (1.0 + lo.abs()) && -s > worst && !self.is_accepted(ma + j)
+                {
                     worst = -s;
                     best = Some((ma + j, s));
                 }
@@ -425,7 +436,10 @@ impl ActiveSetSolver {
             let hi = self.hi[j];
             if hi < f64::INFINITY && !self.is_active[ma + n + j] {
                 let s = hi - xj;
-                if -s > self.feas_tol * (1.0 + hi.abs()) && -s > worst {
+                if -s > self.feas_tol * (1.0 + hi.abs())
+                    && -s > worst
+                    && !self.is_accepted(ma + n + j)
+                {
                     worst = -s;
                     best = Some((ma + n + j, s));
                 }
@@ -471,7 +485,7 @@ impl ActiveSetSolver {
                 }
                 let q = self.active.len();
                 self.fill_dv(p);
-                let (dependent, d2) = self.dv_dependent();
+                let (mut dependent, d2) = self.dv_dependent();
                 // r = R_act^{-1} d1
                 self.rv[..q].copy_from_slice(&self.dv[..q]);
                 solve_upper(&self.ra, n, q, &mut self.rv);
@@ -487,6 +501,13 @@ impl ActiveSetSolver {
                         }
                     }
                 }
+                // A dependent normal with no droppable multiplier proves infeasibility, but the test above
+                // works on the images m = R_e^{-T} n, where R_e's conditioning (1e5 with a Tikhonov term) can
+                // shrink an angle between independent normals below the tolerance. Such a claim is checked
+                // on the normals themselves before it becomes a certificate.
+                if dependent && t1 == f64::INFINITY && q < n && d2 > 0.0 && !self.spans_normal(p) {
+                    dependent = false;
+                }
                 let t2 = if dependent {
                     f64::INFINITY
                 } else {
@@ -494,6 +515,16 @@ impl ActiveSetSolver {
                 };
                 let t = t1.min(t2);
                 if t == f64::INFINITY {
+                    if !self.certificate_significant(p, sp) {
+                        // p's violation is rounding at an ill-conditioned vertex: p is accepted as met
+                        // until the active set changes, and the scan goes on.
+                        if self.accepted_at != self.iterations {
+                            self.accepted.clear();
+                            self.accepted_at = self.iterations;
+                        }
+                        self.accepted.push(p);
+                        break;
+                    }
                     self.certificate(p, out);
                     return Outcome::Infeasible;
                 }
@@ -527,6 +558,39 @@ impl ActiveSetSolver {
                 }
             }
         }
+    }
+
+    /// ||n_id||.
+    fn normal_norm(&mut self, id: usize) -> f64 {
+        let (n, ma) = (self.n, self.ma);
+        if id < ma {
+            self.a_row_norm(id)
+        } else if id < ma + 2 * n {
+            1.0
+        } else {
+            self.enorm[id - ma - 2 * n]
+        }
+    }
+
+    /// Whether the certificate for the violated constraint p (violation sp < 0 at x, rv holding
+    /// n_p = sum_j r_j n_j over the active set) proves more than its own rounding error. The active constraints
+    /// hold at x, so the combination bounds n_p . x by sum_j r_j rhs_j; a combination with large coefficients
+    /// (an ill-conditioned vertex) carries an error of about EPSILON (||n_p|| ||x|| + |b_p| +
+    /// sum_j |r_j| (||n_j|| ||x|| + |rhs_j|)), and a violation below that is rounding, not a contradiction.
+    fn certificate_significant(&mut self, p: usize, sp: f64) -> bool {
+        let xn = norm2(&self.x[..self.n]);
+        let mut scale = self.normal_norm(p) * xn + self.rhs(p).abs();
+        for j in 0..self.active.len() {
+            let id = self.active[j];
+            let rj = self.rv[j].abs();
+            scale += rj * (self.normal_norm(id) * xn + self.rhs(id).abs());
+        }
+        -sp > CERTIFICATE_ROUNDING * f64::EPSILON * scale
+    }
+
+    /// Whether constraint id has been accepted as met on the current active set.
+    fn is_accepted(&self, id: usize) -> bool {
+        self.accepted_at == self.iterations && self.accepted.contains(&id)
     }
 
     /// Fills out.conflicting for the violated constraint p whose normal is sum_j r_j n_j over the active set
@@ -639,6 +703,9 @@ impl ActiveSetSolver {
         if self.u.capacity() < n + 1 {
             self.u.reserve(n + 1 - self.u.len());
         }
+        if self.accepted.capacity() < nid {
+            self.accepted.reserve(nid - self.accepted.len());
+        }
         if self.warm.capacity() < n + 1 {
             self.warm.reserve(n + 1 - self.warm.len());
         }
@@ -713,7 +780,11 @@ impl ActiveSetSolver {
         for i in 0..me {
             let id = ma + 2 * n + i;
             self.fill_dv(id);
-            let (dep, _) = self.dv_dependent();
+            let (mut dep, d2) = self.dv_dependent();
+            // As in `iterate`: a dependence seen through R_e^{-T} is confirmed on the normals themselves.
+            if dep && self.active.len() < n && d2 > 0.0 && !self.spans_normal(id) {
+                dep = false;
+            }
             self.eq_dep[i] = dep;
             if dep {
                 let q = self.active.len();
@@ -873,6 +944,35 @@ impl ActiveSetSolver {
             let i = id - ma - 2 * n;
             w[..n].copy_from_slice(&self.erow[i * n..i * n + n]);
         }
+    }
+
+    /// Whether the normal of constraint id lies in the span of the active normals, judged in the original
+    /// space: ||n - P n|| <= rank_tolerance ||n||, P the orthogonal projection on the active normals (two-pass
+    /// Gram-Schmidt into nb). This is the dependence test without R_e's distortion; it costs O(n q^2) and runs
+    /// only when the test on the images has claimed a dependence that would decide the outcome. Uses tmp, tmp2,
+    /// zv and nb; leaves dv, rv, zy and the factor alone.
+    fn spans_normal(&mut self, id: usize) -> bool {
+        let n = self.n;
+        let q = self.active.len();
+        let mut w = std::mem::take(&mut self.tmp);
+        let mut rank = 0;
+        for k in 0..q {
+            self.normal_into(self.active[k], &mut w);
+            let (_, nw) = orthogonalize(&self.nb, rank, &mut w[..n], &mut self.zv, &mut self.tmp2);
+            // The active normals are independent (the factor holds them); a zero remainder is skipped all
+            // the same.
+            if nw > 0.0 {
+                let inv = 1.0 / nw;
+                for (o, v) in self.nb[rank * n..rank * n + n].iter_mut().zip(&w[..n]) {
+                    *o = v * inv;
+                }
+                rank += 1;
+            }
+        }
+        self.normal_into(id, &mut w);
+        let (n0, nw) = orthogonalize(&self.nb, rank, &mut w[..n], &mut self.zv, &mut self.tmp2);
+        self.tmp = w;
+        nw <= self.dep_tol * n0
     }
 
     /// The last step of a rank-deficient solve: x <- its component in the row space of [R; N_act^T].
@@ -1085,6 +1185,7 @@ impl ActiveSetSolver {
         let (n, ma, me) = (self.n, self.ma, self.me);
         out.reset(n, ma, me);
         self.iterations = 0;
+        self.accepted.clear();
         let dims = (n, ma, me);
         let use_warm = s.warm_start && self.warm_dims == Some(dims) && !self.warm.is_empty();
         let (mut outcome, eq_bad) = self.run(rank_def, use_warm, out);
