@@ -390,8 +390,19 @@ impl ActiveSetSolver {
         nrm
     }
 
-    /// The most violated inactive inequality or bound at x, or None.
+    /// The most violated inactive inequality or bound at x that has not been accepted as met, or None.
     fn most_violated(&mut self) -> Option<(usize, f64)> {
+        let best = self.scan_violations::<false>();
+        match best {
+            // (Rare: only after an insignificant certificate. The check stays out of the common scan,
+            // where it costs more than the scan.)
+            Some((id, _)) if self.is_accepted(id) => self.scan_violations::<true>(),
+            _ => best,
+        }
+    }
+
+    /// most_violated's scan, skipping the accepted constraints if SKIP_ACCEPTED.
+    fn scan_violations<const SKIP_ACCEPTED: bool>(&mut self) -> Option<(usize, f64)> {
         let (n, ma) = (self.n, self.ma);
         let mut best = None;
         let mut worst = 0.0;
@@ -415,7 +426,7 @@ impl ActiveSetSolver {
                 let nrm = self.a_row_norm(i);
                 if -s > self.feas_tol * (nrm + self.bvec[i].abs()) {
                     let v = if nrm > 0.0 { -s / nrm } else { -s };
-                    if v > worst && !self.is_accepted(i) {
+                    if v > worst && (!SKIP_ACCEPTED || !self.is_accepted(i)) {
                         worst = v;
                         best = Some((i, s));
                     }
@@ -427,7 +438,9 @@ impl ActiveSetSolver {
             let lo = self.lo[j];
             if lo > f64::NEG_INFINITY && !self.is_active[ma + j] {
                 let s = xj - lo;
-                if -s > self.feas_tol * (1.0 + lo.abs()) && -s > worst && !self.is_accepted(ma + j)
+                if -s > self.feas_tol * (1.0 + lo.abs())
+                    && -s > worst
+                    && (!SKIP_ACCEPTED || !self.is_accepted(ma + j))
                 {
                     worst = -s;
                     best = Some((ma + j, s));
@@ -438,7 +451,7 @@ impl ActiveSetSolver {
                 let s = hi - xj;
                 if -s > self.feas_tol * (1.0 + hi.abs())
                     && -s > worst
-                    && !self.is_accepted(ma + n + j)
+                    && (!SKIP_ACCEPTED || !self.is_accepted(ma + n + j))
                 {
                     worst = -s;
                     best = Some((ma + n + j, s));
