@@ -397,3 +397,11 @@ fn native_false_contradiction_regressions() {
     }
     check_infeasible("native", native(), 16028938544892036638).unwrap();
 }
+
+/// Warm and cold starts once gave x's 2.2e-7 apart (C with one row, two equalities, bounds; objective 0): the
+/// minimum-norm polish kept an x whose projection was "no shorter", the two norms differing by 3e-15, below
+/// their rounding.
+#[test]
+fn warm_and_cold_regression_12960225322888070729() {
+    warm_cold(12960225322888070729).unwrap();
+}

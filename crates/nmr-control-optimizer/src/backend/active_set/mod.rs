@@ -1039,13 +1039,14 @@ impl ActiveSetSolver {
         gemv_t(&self.nb, n, rank, &self.x[..n], &mut self.rv[..rank]);
         self.zk[..n].fill(0.0);
         gemv_acc(&self.nb, n, rank, 1.0, &self.rv[..rank], &mut self.zk[..n]);
-        // Nothing to remove (the usual case: the passes already converged to the minimum-norm point), or the
-        // projection is no shorter: keep x without the checks below.
+        // Nothing to remove (the usual case: the passes already converged to the minimum-norm point): keep x
+        // without the checks below. (Not "the projection is no shorter": a null-space error of 2e-7 on an x of
+        // norm 7.8 shortens it by 3e-15, within the rounding of the norms, and was kept.)
         let mut moved = 0.0;
         for (a, b) in self.zk[..n].iter().zip(&self.x[..n]) {
             moved += (a - b) * (a - b);
         }
-        if moved.sqrt() <= 0.01 * self.feas_tol || norm2(&self.zk[..n]) >= norm2(&self.x[..n]) {
+        if moved.sqrt() <= 0.01 * self.feas_tol {
             return;
         }
         // Same objective: ||R (x - x_mn)|| negligible against ||R x|| and ||g|| (the passes' own test, with
