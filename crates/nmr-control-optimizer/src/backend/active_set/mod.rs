@@ -61,6 +61,8 @@ const TIKHONOV: f64 = 1e-10;
 const MAX_PASSES: usize = 100;
 /// A proof of infeasibility must exceed this many units of rounding (f64::EPSILON) of its own terms.
 const CERTIFICATE_ROUNDING: f64 = 1e3;
+/// So few incremental steps leave x and u at rounding level: no refresh from the factor after them.
+const STEPS_WITHOUT_REFRESH: usize = 2;
 /// Proximal passes stop when ||R (z_{k+1} - z_k)|| is below this times the scale of R z and g.
 const PASS_TOL: f64 = 1e-13;
 
@@ -466,9 +468,10 @@ impl ActiveSetSolver {
         let n = self.n;
         // The caller has just computed x from the factor (solve_eqp_dual_feasible).
         let mut refreshed = true;
+        let mut refreshed_at = self.iterations;
         loop {
             let Some((p, mut sp)) = self.most_violated() else {
-                if refreshed {
+                if refreshed || self.iterations - refreshed_at <= STEPS_WITHOUT_REFRESH {
                     return Outcome::Optimal;
                 }
                 // Recompute x from the factor to shed the drift of the incremental steps, then re-check,
@@ -488,6 +491,7 @@ impl ActiveSetSolver {
                     }
                 }
                 refreshed = true;
+                refreshed_at = self.iterations;
                 continue;
             };
             refreshed = false;
