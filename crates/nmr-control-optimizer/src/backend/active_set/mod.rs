@@ -636,9 +636,14 @@ impl ActiveSetSolver {
         self.max_iterations = s.max_iterations;
         self.feas_tol = s.feasibility_tolerance;
         self.dep_tol = s.rank_tolerance;
-        grow(&mut self.qr, mc * (n + 1));
+        // (Padded: the Householder QR's short reflectors read and write fixed windows of up to 16 entries.)
+        grow(&mut self.qr, mc * (n + 1) + 16);
         copy_mat(&mut self.qr[..mc * n], p.c);
-        copy_col(&mut self.qr[mc * n..], p.d);
+        copy_col(&mut self.qr[mc * n..mc * (n + 1)], p.d);
+        // The padding must be finite (the windows multiply it by zero): a non-finite problem can leave NaN.
+        if let Ok(pad) = <&mut [f64; 16]>::try_from(&mut self.qr[mc * (n + 1)..]) {
+            *pad = [0.0; 16];
+        }
         grow(&mut self.r, n * n);
         grow(&mut self.g, n);
         self.factor_objective();
@@ -1149,6 +1154,17 @@ impl ActiveSetSolver {
         let res = &mut self.zv[..k];
         for (r, g) in res.iter_mut().zip(&self.g[..k]) {
             *r = -g;
+        }
+        if n < 8 {
+            // Short columns: plain loops beat the blocked sweeps' set-up.
+            for j in 0..n {
+                let xj = self.x[j];
+                let col = &self.r[j * n..j * n + (j + 1).min(k)];
+                for (r, c) in res.iter_mut().zip(col) {
+                    *r += c * xj;
+                }
+            }
+            return dot(res, res) + self.rss;
         }
         // R x by blocks of four columns, each over the rows down to the block's last diagonal entry.
         let mut j0 = 0;
