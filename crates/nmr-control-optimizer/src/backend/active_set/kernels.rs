@@ -290,6 +290,9 @@ pub fn orthogonalize(
 ) -> (f64, f64) {
     let n = w.len();
     let before = norm2(w);
+    if k == 0 {
+        return (before, before);
+    }
     gemv_t(q, n, k, w, &mut coef[..k]);
     gemv_acc(q, n, k, -1.0, &coef[..k], w);
     let mut after = norm2(w);
