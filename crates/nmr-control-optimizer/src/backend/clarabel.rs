@@ -57,6 +57,22 @@
 //! problem without the copy: relative gap between 1.4e-2 and 4.1e-2 for 200 iterations; solved in 14 without
 //! equilibration) and, with a singular C, to end in `DualInfeasible` on an objective bounded below.
 //!
+//! # Feasibility LP
+//!
+//! A solve that is still [`Status::IterationLimit`] after the retry, with inequality or bound rows, is followed
+//! by the feasibility problem as a linear program (P = 0, q = 0, the same rows; with and, unless Clarabel
+//! finds it feasible, without equilibration). Only its `PrimalInfeasible` or `AlmostPrimalInfeasible`
+//! is taken: the status becomes a contradiction with that certificate's rows (x zero; the iterations of
+//! every solve count); anything else leaves the iteration limit. Clarabel tests for infeasibility only once
+//! the kappa/tau of its homogeneous embedding exceeds 1e9, and with a quadratic objective that can fail to
+//! happen. Seen: no objective (so min ||z||^2/2, P = I), a x >= 0, -a x >= 1 and one equality row 3.8e-5 rad
+//! from a. There kappa/tau peaked at 3e10 in iteration 6 (without the test passing) and then fell to 1e-226,
+//! while x ran off along null(a) (x ~ 3e54 after 200 iterations; `NumericalError` after 187 without
+//! equilibration). The same problem with P = 0 (or any P = p I with p <= 0.1) is `PrimalInfeasible` in 5 to 10
+//! iterations. The same behaviour (kappa/tau falling, x growing) was seen without equality rows (inequalities
+//! and bounds, no objective); in a sweep of random infeasible problems the LP also proved the ones with an
+//! objective that had ended in the iteration limit.
+//!
 //! # Contradictions
 //!
 //! The equalities are checked first with a least-squares solve (thin SVD of E): when E z = f is inconsistent,
@@ -80,6 +96,8 @@
 //!   When such a point (or even a `Solved` one) violates the constraints by more than 1e-7, the strongly
 //!   convex feasibility problem min ||z||^2 is solved as well, and its infeasibility certificate, if it finds one, makes the status a contradiction
 //!   (Clarabel can miss an infeasibility when C is singular).
+//! - a [`Status::IterationLimit`] left after the retry, with inequality or bound rows, becomes a contradiction
+//!   when the feasibility LP is proven infeasible (see Feasibility LP).
 //! - everything else (`DualInfeasible` cannot hold since the objective is bounded below, but has been seen
 //!   with a singular C) -> [`Status::IterationLimit`] with x zero.
 //!
@@ -132,6 +150,8 @@ enum Objective<'a> {
     LeastSquares(MatRef<'a, f64>, &'a [f64], f64),
     /// 1/2 ||z||^2.
     MinNorm,
+    /// None (P = 0, q = 0): the feasibility problem as a linear program.
+    Zero,
 }
 
 /// What one Clarabel solve returned.
@@ -206,6 +226,7 @@ fn run(obj: Objective<'_>, rows: &Rows<'_>, s: &Settings, t: Tuning) -> Result<O
                 pcol.push(prow.len());
             }
         }
+        Objective::Zero => pcol.extend(std::iter::repeat_n(0, n)),
     }
     let pm = CscMatrix::new(n, n, pcol, prow, pval);
 
@@ -659,6 +680,14 @@ fn most_violated(p: ProblemRef<'_>, z: &Col<f64>, tol: f64) -> Option<Held> {
     which
 }
 
+/// The number of rows in the nonnegative cone: inequalities and finite bounds.
+fn cone_rows(p: ProblemRef<'_>) -> usize {
+    let n = p.num_vars();
+    p.a.nrows()
+        + (0..n).filter(|&j| p.lower[j].is_finite()).count()
+        + (0..n).filter(|&j| p.upper[j].is_finite()).count()
+}
+
 fn all_finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
@@ -759,6 +788,53 @@ impl ClarabelSolver {
             }
             out.iterations = iterations;
         }
+        // Still unproven: the feasibility problem as a linear program (see the module docs, Feasibility LP).
+        if out.status == Status::IterationLimit && cone_rows(p) > 0 {
+            self.feasibility_lp(p, s, &f_used, eq.as_ref(), out)?;
+        }
+        Ok(())
+    }
+
+    /// Solves the feasibility problem of `p` (equalities' right-hand side `f_used`) as a linear program, with
+    /// and then without equilibration, and turns `out` into a contradiction when Clarabel proves it
+    /// infeasible; otherwise only adds the iterations. See the module docs (Feasibility LP).
+    fn feasibility_lp(
+        &self,
+        p: ProblemRef<'_>,
+        s: &Settings,
+        f_used: &[f64],
+        eq: Option<&(Vec<f64>, Vec<f64>)>,
+        out: &mut Solution,
+    ) -> Result<(), Error> {
+        let rows = Rows {
+            p,
+            f: f_used,
+            extra: None,
+        };
+        for t in [Tuning::DEFAULT, Tuning::RETRY] {
+            let lp = run(Objective::Zero, &rows, s, t)?;
+            out.iterations += lp.iterations;
+            match lp.status {
+                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+                    if all_finite(&lp.z) =>
+                {
+                    let iterations = out.iterations;
+                    out.reset(p.num_vars(), p.a.nrows(), p.e.nrows());
+                    out.iterations = iterations;
+                    out.status = if eq.is_some() {
+                        Status::ContradictoryBoth
+                    } else {
+                        Status::ContradictoryInequalities
+                    };
+                    self.certificate(p, &lp.z, eq.map(|e| &e.1[..]), out);
+                    out.objective = p.objective(out.x.as_ref());
+                    return Ok(());
+                }
+                // Feasible, as far as Clarabel can tell: nothing to prove.
+                SolverStatus::Solved => return Ok(()),
+                _ => {}
+            }
+        }
         Ok(())
     }
 
@@ -787,9 +863,7 @@ impl ClarabelSolver {
         let no_objective = null_space.as_ref().is_some_and(|v| v.nrows() == 0);
 
         // Rows in the nonnegative cone; with none the problem is feasible (E z = f is consistent or projected).
-        let cone_rows = ma
-            + (0..n).filter(|&j| p.lower[j].is_finite()).count()
-            + (0..n).filter(|&j| p.upper[j].is_finite()).count();
+        let cone_rows = cone_rows(p);
 
         // Stage 1: the least-squares problem (skipped when the objective is identically zero).
         let d = col_to_vec(p.d);
