@@ -163,3 +163,36 @@ fn empty_problem() {
     assert_eq!(s.status, Status::Optimal);
     assert_eq!(s.x.nrows(), 0);
 }
+
+/// No objective, a x >= 0 and -a x >= 1, and one equality row 3.8e-5 rad from a: min ||z||^2 ran off along
+/// null(a) without Clarabel's infeasibility test firing (`MaxIterations` at x ~ 3e54, then `NumericalError`
+/// without equilibration: `IterationLimit`). The feasibility LP proves it infeasible; the certificate names the
+/// two inequality rows.
+#[test]
+fn nearly_parallel_equality_does_not_hide_a_contradiction() {
+    let p = Problem::feasibility(2)
+        .with_inequalities(
+            mat![
+                [0.6394154373022432, -0.5285639321231921],
+                [-0.6394154373022432, 0.5285639321231921]
+            ],
+            col(&[0.0, 1.0]),
+        )
+        .with_equalities(
+            mat![[0.6146941834774675, -0.5080891908845724]],
+            col(&[-0.29387093121040786]),
+        );
+    let s = p.solve_with(&clarabel()).unwrap();
+    assert_eq!(s.status, Status::ContradictoryInequalities);
+    assert!(s.x.iter().all(|v| v.is_finite()));
+    assert!(
+        s.conflicting.contains(&Constraint::Inequality(0)),
+        "{:?}",
+        s.conflicting
+    );
+    assert!(
+        s.conflicting.contains(&Constraint::Inequality(1)),
+        "{:?}",
+        s.conflicting
+    );
+}
