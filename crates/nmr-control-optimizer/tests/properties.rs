@@ -397,3 +397,47 @@ fn native_false_contradiction_regressions() {
     }
     check_infeasible("native", native(), 16028938544892036638).unwrap();
 }
+
+/// The infeasible problems that Clarabel missed in a sweep of 2 million seeds (31 of them): `IterationLimit`
+/// on the problem, or on the rows its certificate names checked on their own. The feasibility LP after the
+/// retry proves them all.
+#[test]
+fn clarabel_infeasible_regressions() {
+    for seed in [
+        1706614705187516889,
+        6183769924589346375,
+        917167034137223929,
+        10400598670076607375,
+        2846686799897299320,
+        12928366959450859470,
+        17858021383771321142,
+        11935525558988895544,
+        8182281100675272406,
+        16752288077871509620,
+        1143966428981572207,
+        18228309097469410228,
+        9615113291374404986,
+        11902244354548283363,
+        945026741177207866,
+        3984623895967394967,
+        18121200650313431165,
+        1382316697664547062,
+        3670201427452360009,
+        7670646194537755121,
+        2400850721076587163,
+        17901844005856532639,
+        8351300168650892646,
+        1275140292432267204,
+        7683678443928655685,
+        3237339554896732285,
+        7231577072517343605,
+        12044859133360598500,
+        16564381556970960649,
+        1797850365874305501,
+        3854607660412580471,
+    ] {
+        if let Err(e) = check_infeasible("clarabel", clarabel(), seed) {
+            panic!("seed {seed}: {e}");
+        }
+    }
+}
