@@ -33,22 +33,9 @@ fn householder_qr_body(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
         }
         let scale = 2.0 / vtv;
         let v = &col[..last];
-        let rest = ncols - k - 1;
-        // A short reflector (the usual case at n = 7: a Jacobian over damping rows gives 7 entries) is applied
-        // through fixed windows of 8 or 16 entries, when the buffer holds them (the caller pads it).
-        let reach = |wlen: usize| rest == 0 || (rest - 1) * m + k + wlen <= tail.len();
-        if last <= 8 && reach(8) {
-            reflect_window::<8>(tail, m, k, v, scale, rest);
-            col[0] = beta;
-            continue;
-        }
-        if last <= 16 && reach(16) {
-            reflect_window::<16>(tail, m, k, v, scale, rest);
-            col[0] = beta;
-            continue;
-        }
         // Four columns per sweep (then two, then one): v is loaded once for all of them, and the loop overhead
         // of these short columns (m - k entries) is shared.
+        let rest = ncols - k - 1;
         let mut j = 0;
         while j + 3 < rest {
             let block = &mut tail[j * m..(j + 4) * m];
@@ -93,45 +80,6 @@ fn householder_qr_body(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
         }
         // R_kk; the entries below it keep the reflector (scratch: R is read from the upper triangle only).
         col[0] = beta;
-    }
-}
-
-/// Applies the reflection I - scale v v^T to rows k.. of the `rest` columns of `tail` (leading dimension m), for
-/// v of at most W entries, through fixed windows of W entries: v is zero-padded to W, and each column's window
-/// tail[j m + k..][..W] (which may run past the column's end into the next column, or into the caller's padding)
-/// gets c - (scale v . c) v, which leaves every entry beyond v's length as it was (c - t 0 = c). Fixed trip
-/// counts: the sums and updates unroll into whole vector registers with no remainder loops. The caller checks
-/// that the last window is inside `tail`.
-#[inline(always)]
-fn reflect_window<const W: usize>(
-    tail: &mut [f64],
-    m: usize,
-    k: usize,
-    v: &[f64],
-    scale: f64,
-    rest: usize,
-) {
-    let mut vw = [0.0; W];
-    for (o, x) in vw.iter_mut().zip(v) {
-        *o = *x;
-    }
-    for j in 0..rest {
-        let Some(Ok(c)) = tail
-            .get_mut(j * m + k..j * m + k + W)
-            .map(<&mut [f64; W]>::try_from)
-        else {
-            return;
-        };
-        let mut acc = [0.0; 4];
-        for i in 0..W / 4 {
-            for l in 0..4 {
-                acc[l] += vw[4 * i + l] * c[4 * i + l];
-            }
-        }
-        let t = scale * ((acc[0] + acc[1]) + (acc[2] + acc[3]));
-        for i in 0..W {
-            c[i] -= t * vw[i];
-        }
     }
 }
 
@@ -638,32 +586,6 @@ mod tests {
                 "householder R^T g ({a})"
             );
         }
-        // Padded as the solver pads it, every short reflector takes the fixed windows (unpadded, the last
-        // column's window may not fit and the general loop serves): the same R, g and residual, and the padding
-        // untouched.
-        let mut hp = cd.clone();
-        hp.extend([0.0; 16]);
-        householder_qr(&mut hp, m, n + 1, n);
-        assert!(
-            hp[(n + 1) * m..].iter().all(|&v| v == 0.0),
-            "padding written"
-        );
-        for j in 0..=n {
-            let rows = if j < n { (j + 1).min(k) } else { m };
-            for i in 0..rows {
-                let (a, b) = (hp[j * m + i], hq[j * m + i]);
-                let tol = 1e-12 * scale.sqrt();
-                let same = if j == n && i >= k {
-                    // The residual part of Q^T d is unique only in norm.
-                    true
-                } else {
-                    (a - b).abs() <= tol
-                };
-                assert!(same, "padded vs unpadded Householder ({i},{j}): {a} vs {b}");
-            }
-        }
-        let rss_p: f64 = hp[n * m + k..n * m + m].iter().map(|v| v * v).sum();
-        assert!((rss_p - rss_h).abs() <= 1e-12 * scale);
         let dd: f64 = cd[n * m..].iter().map(|v| v * v).sum();
         let gg: f64 = g.iter().map(|v| v * v).sum();
         let gg_h: f64 = gh.iter().map(|v| v * v).sum();

@@ -636,14 +636,9 @@ impl ActiveSetSolver {
         self.max_iterations = s.max_iterations;
         self.feas_tol = s.feasibility_tolerance;
         self.dep_tol = s.rank_tolerance;
-        // (Padded: the Householder QR's short reflectors read and write fixed windows of up to 16 entries.)
-        grow(&mut self.qr, mc * (n + 1) + 16);
+        grow(&mut self.qr, mc * (n + 1));
         copy_mat(&mut self.qr[..mc * n], p.c);
         copy_col(&mut self.qr[mc * n..mc * (n + 1)], p.d);
-        // The padding must be finite (the windows multiply it by zero): a non-finite problem can leave NaN.
-        if let Ok(pad) = <&mut [f64; 16]>::try_from(&mut self.qr[mc * (n + 1)..]) {
-            *pad = [0.0; 16];
-        }
         grow(&mut self.r, n * n);
         grow(&mut self.g, n);
         self.factor_objective();
