@@ -61,8 +61,9 @@ const TIKHONOV: f64 = 1e-10;
 const MAX_PASSES: usize = 100;
 /// A proof of infeasibility must exceed this many units of rounding (f64::EPSILON) of its own terms.
 const CERTIFICATE_ROUNDING: f64 = 1e3;
-/// So few incremental steps leave x and u at rounding level: no refresh from the factor after them.
-const STEPS_WITHOUT_REFRESH: usize = 2;
+/// So few incremental steps leave x and u at rounding level: no refresh from the factor after them (the hard
+/// set's x errors are unchanged with 4).
+const STEPS_WITHOUT_REFRESH: usize = 4;
 /// Proximal passes stop when ||R (z_{k+1} - z_k)|| is below this times the scale of R z and g.
 const PASS_TOL: f64 = 1e-13;
 
