@@ -819,15 +819,7 @@ impl ClarabelSolver {
                     if all_finite(&lp.z) =>
                 {
                     let iterations = out.iterations;
-                    out.reset(p.num_vars(), p.a.nrows(), p.e.nrows());
-                    out.iterations = iterations;
-                    out.status = if eq.is_some() {
-                        Status::ContradictoryBoth
-                    } else {
-                        Status::ContradictoryInequalities
-                    };
-                    self.certificate(p, &lp.z, eq.map(|e| &e.1[..]), out);
-                    out.objective = p.objective(out.x.as_ref());
+                    self.report_contradiction(p, &lp.z, eq, eq.is_some(), iterations, out);
                     return Ok(());
                 }
                 // Feasible, as far as Clarabel can tell: nothing to prove.
@@ -996,15 +988,8 @@ impl ClarabelSolver {
                         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
                     ) && all_finite(&check.z)
                     {
-                        out.reset(n, ma, me);
-                        out.iterations = first.iterations + check.iterations;
-                        out.status = if eq_conflict {
-                            Status::ContradictoryBoth
-                        } else {
-                            Status::ContradictoryInequalities
-                        };
-                        self.certificate(p, &check.z, eq.map(|e| &e.1[..]), out);
-                        out.objective = p.objective(out.x.as_ref());
+                        let iterations = first.iterations + check.iterations;
+                        self.report_contradiction(p, &check.z, eq, eq_conflict, iterations, out);
                         return Ok(());
                     }
                 }
@@ -1084,6 +1069,28 @@ impl ClarabelSolver {
     /// part carry tiny duals. The rows whose weighted dual y_i ||k_i|| is above 1e-5 of the largest are named
     /// when that pruned certificate is still valid (its residual ||sum y_i k_i|| below 1e-6 of
     /// sum |y_i| ||k_i|| and its b^T y still negative), otherwise every row above 1e-7 of the largest.
+    /// Turns `out` into a proven contradiction: Clarabel's infeasibility certificate z names the rows, x is
+    /// zero, and the status says whether the equalities were contradictory too.
+    fn report_contradiction(
+        &self,
+        p: ProblemRef<'_>,
+        z: &[f64],
+        eq: Option<&(Vec<f64>, Vec<f64>)>,
+        eq_conflict: bool,
+        iterations: usize,
+        out: &mut Solution,
+    ) {
+        out.reset(p.num_vars(), p.a.nrows(), p.e.nrows());
+        out.iterations = iterations;
+        out.status = if eq_conflict {
+            Status::ContradictoryBoth
+        } else {
+            Status::ContradictoryInequalities
+        };
+        self.certificate(p, z, eq.map(|e| &e.1[..]), out);
+        out.objective = p.objective(out.x.as_ref());
+    }
+
     fn certificate(
         &self,
         p: ProblemRef<'_>,
