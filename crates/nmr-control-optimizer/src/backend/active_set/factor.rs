@@ -32,6 +32,19 @@ fn householder_qr_body(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
             continue;
         }
         let scale = 2.0 / vtv;
+        // A reflector of at most 8 entries whose column has 8 rows left from k (an arm's C = [J; lambda I]
+        // gives 7 for every k but the last) is applied through the column's own 8-entry window: the entries
+        // past `last` are the trimmed zeros, so v needs no copy, each column's window stays inside that
+        // column, and the fixed trip count unrolls into whole vector registers.
+        if last <= 8 && k + 8 <= m {
+            let v8 = <&[f64; 8]>::try_from(&head[k * m + k..k * m + k + 8]);
+            if let Ok(v8) = v8 {
+                reflect8(v8, tail, m, k, scale, ncols - k - 1);
+                head[k * m + k] = beta;
+                continue;
+            }
+        }
+        let col = &mut head[k * m + k..k * m + k + last];
         let v = &col[..last];
         // Four columns per sweep (then two, then one): v is loaded once for all of them, and the loop overhead
         // of these short columns (m - k entries) is shared.
@@ -80,6 +93,28 @@ fn householder_qr_body(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
         }
         // R_kk; the entries below it keep the reflector (scratch: R is read from the upper triangle only).
         col[0] = beta;
+    }
+}
+
+/// c <- c - (scale v . c) v for the 8-entry window at rows k.. of each of the `rest` columns of `tail`
+/// (leading dimension m, k + 8 <= m).
+#[inline(always)]
+fn reflect8(v: &[f64; 8], tail: &mut [f64], m: usize, k: usize, scale: f64, rest: usize) {
+    for j in 0..rest {
+        let Some(Ok(c)) = tail
+            .get_mut(j * m + k..j * m + k + 8)
+            .map(<&mut [f64; 8]>::try_from)
+        else {
+            return;
+        };
+        let mut acc = [0.0; 4];
+        for l in 0..4 {
+            acc[l] = v[l] * c[l] + v[l + 4] * c[l + 4];
+        }
+        let t = scale * ((acc[0] + acc[1]) + (acc[2] + acc[3]));
+        for i in 0..8 {
+            c[i] -= t * v[i];
+        }
     }
 }
 
@@ -648,5 +683,21 @@ mod tests {
         let refs: Vec<&[f64]> = rows.iter().map(|r| r.as_slice()).collect();
         let (c, m, n) = from_rows(&refs);
         check_qr(&c, m, n);
+        // Dense, at sizes where reflectors of exactly 8 entries (and fewer) meet columns with 8 rows left.
+        for (m, n) in [(8, 7), (9, 8), (12, 7), (13, 7), (16, 9), (20, 12)] {
+            let mut c = super::super::kernels::tests::data(m * (n + 1), (m * 31 + n) as u64);
+            for (i, v) in c.iter_mut().enumerate() {
+                *v += if i % (m + 1) == 0 { 1.0 } else { 0.0 };
+            }
+            check_qr(&c, m, n);
+        }
+        // An arm: a 6 x 7 Jacobian over damping rows (reflectors of 7 entries).
+        let mut c = super::super::kernels::tests::data(13 * 8, 5);
+        for j in 0..8 {
+            for i in 6..13 {
+                c[j * 13 + i] = if j < 7 && i == 6 + j { 0.1 } else { 0.0 };
+            }
+        }
+        check_qr(&c, 13, 7);
     }
 }
