@@ -271,6 +271,27 @@ fn pivot_div(s: f64, piv: f64) -> f64 {
     if piv != 0.0 { s / piv } else { 0.0 }
 }
 
+/// The pivot step of a triangular solve for column j: s times the stored reciprocal inv[j] when the caller
+/// keeps the reciprocals of the diagonal ([`reciprocals`]), else s / piv. A division's latency is several
+/// multiplications', and the substitution is a chain of them.
+#[inline(always)]
+fn pivot(s: f64, piv: f64, inv: &[f64], j: usize) -> f64 {
+    if inv.is_empty() {
+        pivot_div(s, piv)
+    } else {
+        s * inv[j]
+    }
+}
+
+/// inv[j] = 1 / R_jj, or 0 for a zero pivot (as [`pivot_div`] gives), for the n x n upper triangle R
+/// (leading dimension ld).
+pub fn reciprocals(r: &[f64], ld: usize, n: usize, inv: &mut [f64]) {
+    for (j, o) in inv[..n].iter_mut().enumerate() {
+        let d = r[j * ld + j];
+        *o = if d != 0.0 { 1.0 / d } else { 0.0 };
+    }
+}
+
 /// The first four entries of a slice (at least four long), as an array.
 #[inline(always)]
 fn block4(v: &[f64]) -> [f64; 4] {
@@ -283,10 +304,10 @@ fn block4(v: &[f64]) -> [f64; 4] {
 /// Blocked by four columns: the 4 x 4 diagonal block is solved entry by entry, then its four columns update
 /// the rows above in one pass (instead of four short passes).
 #[inline(always)]
-fn solve_upper_body(r: &[f64], ld: usize, n: usize, x: &mut [f64]) {
+fn solve_upper_body(r: &[f64], ld: usize, n: usize, inv: &[f64], x: &mut [f64]) {
     if n < BLOCKED_MIN {
         for j in (0..n).rev() {
-            let xj = pivot_div(x[j], r[j * ld + j]);
+            let xj = pivot(x[j], r[j * ld + j], inv, j);
             x[j] = xj;
             if xj != 0.0 {
                 axpy(-xj, &r[j * ld..j * ld + j], &mut x[..j]);
@@ -304,15 +325,15 @@ fn solve_upper_body(r: &[f64], ld: usize, n: usize, x: &mut [f64]) {
             let (c1, c2, c3) = (c(j0 + 1), c(j0 + 2), c(j0 + 3));
             let r00 = r[j0 * ld + j0];
             let b = block4(&x[j0..]);
-            let x3 = pivot_div(b[3], c3[3]);
-            let x2 = pivot_div(b[2] - x3 * c3[2], c2[2]);
-            let x1 = pivot_div(b[1] - x3 * c3[1] - x2 * c2[1], c1[1]);
-            let x0 = pivot_div(b[0] - x3 * c3[0] - x2 * c2[0] - x1 * c1[0], r00);
+            let x3 = pivot(b[3], c3[3], inv, j0 + 3);
+            let x2 = pivot(b[2] - x3 * c3[2], c2[2], inv, j0 + 2);
+            let x1 = pivot(b[1] - x3 * c3[1] - x2 * c2[1], c1[1], inv, j0 + 1);
+            let x0 = pivot(b[0] - x3 * c3[0] - x2 * c2[0] - x1 * c1[0], r00, inv, j0);
             coef = [x0, x1, x2, x3];
             x[j0..end].copy_from_slice(&coef);
         } else {
             for j in (j0..end).rev() {
-                let xj = pivot_div(x[j], r[j * ld + j]);
+                let xj = pivot(x[j], r[j * ld + j], inv, j);
                 x[j] = xj;
                 coef[j - j0] = xj;
                 for i in j0..j {
@@ -326,14 +347,15 @@ fn solve_upper_body(r: &[f64], ld: usize, n: usize, x: &mut [f64]) {
 }
 
 simd_dispatch! {
-    /// [`solve_upper_body`], compiled for the baseline and for AVX2.
-    pub fn solve_upper(r: &[f64], ld: usize, n: usize, x: &mut [f64]) => solve_upper_body
+    /// [`solve_upper_body`], compiled for the baseline and for AVX2. `inv`: the reciprocals of R's diagonal
+    /// ([`reciprocals`]), or empty to divide.
+    pub fn solve_upper(r: &[f64], ld: usize, n: usize, inv: &[f64], x: &mut [f64]) => solve_upper_body
 }
 
 /// Solves R^T x = b in place (R upper triangular, so R^T is lower triangular).
 #[inline]
-pub fn solve_upper_transpose(r: &[f64], ld: usize, n: usize, x: &mut [f64]) {
-    solve_upper_transpose_from(r, ld, n, 0, x);
+pub fn solve_upper_transpose(r: &[f64], ld: usize, n: usize, inv: &[f64], x: &mut [f64]) {
+    solve_upper_transpose_from(r, ld, n, 0, inv, x);
 }
 
 /// Solves R^T x = b in place when b (and so x) is zero before `start`: the substitution begins there.
@@ -341,11 +363,18 @@ pub fn solve_upper_transpose(r: &[f64], ld: usize, n: usize, x: &mut [f64]) {
 /// Blocked by four columns: the block's four dot products with the solved part run in one pass, then the 4 x 4
 /// diagonal block is solved entry by entry.
 #[inline(always)]
-fn solve_upper_transpose_from_body(r: &[f64], ld: usize, n: usize, start: usize, x: &mut [f64]) {
+fn solve_upper_transpose_from_body(
+    r: &[f64],
+    ld: usize,
+    n: usize,
+    start: usize,
+    inv: &[f64],
+    x: &mut [f64],
+) {
     if n - start.min(n) < BLOCKED_MIN {
         for j in start..n {
             let s = x[j] - dot(&r[j * ld + start..j * ld + j], &x[start..j]);
-            x[j] = pivot_div(s, r[j * ld + j]);
+            x[j] = pivot(s, r[j * ld + j], inv, j);
         }
         return;
     }
@@ -373,10 +402,15 @@ fn solve_upper_transpose_from_body(r: &[f64], ld: usize, n: usize, start: usize,
             let (c1, c2, c3) = (c(j0 + 1), c(j0 + 2), c(j0 + 3));
             let r00 = r[j0 * ld + j0];
             let b = block4(&x[j0..]);
-            let x0 = pivot_div(b[0], r00);
-            let x1 = pivot_div(b[1] - c1[0] * x0, c1[1]);
-            let x2 = pivot_div(b[2] - c2[0] * x0 - c2[1] * x1, c2[2]);
-            let x3 = pivot_div(b[3] - c3[0] * x0 - c3[1] * x1 - c3[2] * x2, c3[3]);
+            let x0 = pivot(b[0], r00, inv, j0);
+            let x1 = pivot(b[1] - c1[0] * x0, c1[1], inv, j0 + 1);
+            let x2 = pivot(b[2] - c2[0] * x0 - c2[1] * x1, c2[2], inv, j0 + 2);
+            let x3 = pivot(
+                b[3] - c3[0] * x0 - c3[1] * x1 - c3[2] * x2,
+                c3[3],
+                inv,
+                j0 + 3,
+            );
             x[j0..j1].copy_from_slice(&[x0, x1, x2, x3]);
         } else {
             for j in j0..j1 {
@@ -384,7 +418,7 @@ fn solve_upper_transpose_from_body(r: &[f64], ld: usize, n: usize, start: usize,
                 for i in j0..j {
                     s -= r[j * ld + i] * x[i];
                 }
-                x[j] = pivot_div(s, r[j * ld + j]);
+                x[j] = pivot(s, r[j * ld + j], inv, j);
             }
         }
         j0 = j1;
@@ -393,7 +427,7 @@ fn solve_upper_transpose_from_body(r: &[f64], ld: usize, n: usize, start: usize,
 
 simd_dispatch! {
     /// [`solve_upper_transpose_from_body`], compiled for the baseline and for AVX2.
-    pub fn solve_upper_transpose_from(r: &[f64], ld: usize, n: usize, start: usize, x: &mut [f64]) => solve_upper_transpose_from_body
+    pub fn solve_upper_transpose_from(r: &[f64], ld: usize, n: usize, start: usize, inv: &[f64], x: &mut [f64]) => solve_upper_transpose_from_body
 }
 
 /// Adds the rows sqrt(eps) e_j^T (j = 0..n) to the upper triangular R (n x n, ld n) by rotations: on return
@@ -517,19 +551,25 @@ mod tests {
             let ld = n + 2;
             let r = upper(n, ld, n as u64);
             let b = data(n, 99);
-            let (mut x1, mut x2) = (b.clone(), b.clone());
-            solve_upper(&r, ld, n, &mut x1);
-            solve_upper_body(&r, ld, n, &mut x2);
-            assert_eq!(x1, x2, "solve_upper n={n}");
-            // And it solves: R x = b.
-            for i in 0..n {
-                // (A random triangle is badly conditioned: the residual is small against |R| |x|.)
-                let rx: f64 = (i..n).map(|j| r[j * ld + i] * x1[j]).sum();
-                let scale: f64 = (i..n).map(|j| (r[j * ld + i] * x1[j]).abs()).sum();
-                assert!(
-                    (rx - b[i]).abs() <= 1e-13 * (scale + b[i].abs()),
-                    "R x = b, n={n}"
-                );
+            // Dividing, and multiplying by stored reciprocals of the diagonal.
+            let mut recip = vec![0.0; n];
+            reciprocals(&r, ld, n, &mut recip);
+            let invs: [&[f64]; 2] = [&[], &recip];
+            for inv in invs {
+                let (mut x1, mut x2) = (b.clone(), b.clone());
+                solve_upper(&r, ld, n, inv, &mut x1);
+                solve_upper_body(&r, ld, n, inv, &mut x2);
+                assert_eq!(x1, x2, "solve_upper n={n}");
+                // And it solves: R x = b.
+                for i in 0..n {
+                    // (A random triangle is badly conditioned: the residual is small against |R| |x|.)
+                    let rx: f64 = (i..n).map(|j| r[j * ld + i] * x1[j]).sum();
+                    let scale: f64 = (i..n).map(|j| (r[j * ld + i] * x1[j]).abs()).sum();
+                    assert!(
+                        (rx - b[i]).abs() <= 1e-13 * (scale + b[i].abs()),
+                        "R x = b, n={n}"
+                    );
+                }
             }
             // The Tikhonov rows: R_e^T R_e = R^T R + eps I, on both sides of BLOCKED_MIN.
             let rsq = upper(n, n, 3 * n as u64);
@@ -553,12 +593,15 @@ mod tests {
                     }
                 }
             }
-            for start in [0, n / 3, n.saturating_sub(1)] {
+            for (start, inv) in [0, n / 3, n.saturating_sub(1)]
+                .into_iter()
+                .flat_map(|start| invs.map(|inv| (start, inv)))
+            {
                 let mut b = data(n, 7);
                 b[..start].fill(0.0);
                 let (mut y1, mut y2) = (b.clone(), b.clone());
-                solve_upper_transpose_from(&r, ld, n, start, &mut y1);
-                solve_upper_transpose_from_body(&r, ld, n, start, &mut y2);
+                solve_upper_transpose_from(&r, ld, n, start, inv, &mut y1);
+                solve_upper_transpose_from_body(&r, ld, n, start, inv, &mut y2);
                 assert_eq!(y1, y2, "solve_upper_transpose_from n={n} start={start}");
                 for j in 0..n {
                     let rty: f64 = (0..=j).map(|i| r[j * ld + i] * y1[i]).sum();

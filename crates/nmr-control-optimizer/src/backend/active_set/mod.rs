@@ -50,8 +50,8 @@ use crate::columns::{copy_col, copy_mat};
 use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
 
 use factor::{
-    add_tikhonov, givens_qr, householder_qr, qr_costs, rotate_columns, row_supports, solve_upper,
-    solve_upper_transpose, solve_upper_transpose_from,
+    add_tikhonov, givens_qr, householder_qr, qr_costs, reciprocals, rotate_columns, row_supports,
+    solve_upper, solve_upper_transpose, solve_upper_transpose_from,
 };
 use kernels::{axpy, dot, gemv_acc, gemv_t, givens, norm2, orthogonalize};
 
@@ -105,8 +105,10 @@ pub struct ActiveSetSolver {
     placed: Vec<bool>,
     /// g = (Q^T d)_{1..n}.
     g: Vec<f64>,
-    /// The factor of H: R, or R_e with the Tikhonov term.
+    /// The factor of H: R, or R_e with the Tikhonov term; and the reciprocals of its diagonal, so that its
+    /// triangular solves (several per iteration) multiply instead of dividing.
     re: Vec<f64>,
+    re_inv: Vec<f64>,
     /// Q (n x q used, column-major): an orthonormal basis of the active normals' images R_e^{-T} N, so that
     /// R_e^{-T} N = Q R_act.
     qm: Vec<f64>,
@@ -266,7 +268,7 @@ impl ActiveSetSolver {
         let mut mv = std::mem::take(&mut self.mv);
         self.normal_into(id, &mut mv);
         let start = mv[..n].iter().position(|&v| v != 0.0).unwrap_or(n);
-        solve_upper_transpose_from(&self.re, n, n, start, &mut mv[..n]);
+        solve_upper_transpose_from(&self.re, n, n, start, &self.re_inv[..n], &mut mv[..n]);
         self.mv = mv;
     }
 
@@ -336,16 +338,16 @@ impl ActiveSetSolver {
             let b = self.rhs(id);
             self.rv[j] = b - self.ndot(id, &self.xunc);
         }
-        solve_upper_transpose(&self.ra, n, q, &mut self.rv);
+        solve_upper_transpose(&self.ra, n, q, &[], &mut self.rv);
         // x = xunc + R_e^{-1} Q rv
         let w = &mut self.zv[..n];
         w.fill(0.0);
         gemv_acc(&self.qm, n, q, 1.0, &self.rv[..q], w);
-        solve_upper(&self.re, n, n, w);
+        solve_upper(&self.re, n, n, &self.re_inv[..n], w);
         for ((x, xu), wi) in self.x[..n].iter_mut().zip(&self.xunc[..n]).zip(w.iter()) {
             *x = xu + wi;
         }
-        solve_upper(&self.ra, n, q, &mut self.rv);
+        solve_upper(&self.ra, n, q, &[], &mut self.rv);
         self.u[..q].copy_from_slice(&self.rv[..q]);
     }
 
@@ -506,7 +508,7 @@ impl ActiveSetSolver {
                 let (mut dependent, d2) = self.dv_dependent();
                 // r = R_act^{-1} d1
                 self.rv[..q].copy_from_slice(&self.dv[..q]);
-                solve_upper(&self.ra, n, q, &mut self.rv);
+                solve_upper(&self.ra, n, q, &[], &mut self.rv);
                 let mut t1 = f64::INFINITY;
                 let mut l = usize::MAX;
                 for j in self.q_eq..q {
@@ -558,7 +560,7 @@ impl ActiveSetSolver {
                 }
                 // The primal step direction z = R_e^{-1} zy.
                 self.zv[..n].copy_from_slice(&self.zy[..n]);
-                solve_upper(&self.re, n, n, &mut self.zv);
+                solve_upper(&self.re, n, n, &self.re_inv[..n], &mut self.zv);
                 axpy(t, &self.zv[..n], &mut self.x[..n]);
                 if t2 <= t1 {
                     self.add_to_factor(p);
@@ -668,6 +670,8 @@ impl ActiveSetSolver {
             grow(&mut self.rr, n * n);
             add_tikhonov(&mut self.re, n, eps, &mut self.tmp, &mut self.rr);
         }
+        grow(&mut self.re_inv, n);
+        reciprocals(&self.re, n, n, &mut self.re_inv);
         grow(&mut self.qm, n * n);
         grow(&mut self.nb, n * n);
         grow(&mut self.ra, n * n);
@@ -807,7 +811,7 @@ impl ActiveSetSolver {
             if dep {
                 let q = self.active.len();
                 self.rv[..q].copy_from_slice(&self.dv[..q]);
-                solve_upper(&self.ra, n, q, &mut self.rv);
+                solve_upper(&self.ra, n, q, &[], &mut self.rv);
                 let mut comb = 0.0;
                 let mut scale = self.fvec[i].abs() + self.enorm[i];
                 for j in 0..q {
@@ -858,7 +862,8 @@ impl ActiveSetSolver {
         let n = self.n;
         if !rank_def {
             self.xunc[..n].copy_from_slice(&self.g[..n]);
-            solve_upper(&self.r, n, n, &mut self.xunc);
+            // (Full rank: R_e is R.)
+            solve_upper(&self.re, n, n, &self.re_inv[..n], &mut self.xunc);
             return;
         }
         // t = g - R zk
@@ -873,8 +878,8 @@ impl ActiveSetSolver {
         for j in 0..n {
             self.tmp2[j] = dot(&self.r[j * n..j * n + j + 1], &self.tmp[..j + 1]);
         }
-        solve_upper_transpose(&self.re, n, n, &mut self.tmp2);
-        solve_upper(&self.re, n, n, &mut self.tmp2);
+        solve_upper_transpose(&self.re, n, n, &self.re_inv[..n], &mut self.tmp2);
+        solve_upper(&self.re, n, n, &self.re_inv[..n], &mut self.tmp2);
         for j in 0..n {
             self.xunc[j] = self.zk[j] + self.tmp2[j];
         }
