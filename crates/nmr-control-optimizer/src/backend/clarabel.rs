@@ -819,7 +819,7 @@ impl ClarabelSolver {
                     if all_finite(&lp.z) =>
                 {
                     let iterations = out.iterations;
-                    self.report_contradiction(p, &lp.z, eq, eq.is_some(), iterations, out);
+                    self.report_contradiction(p, &lp.z, eq, iterations, out);
                     return Ok(());
                 }
                 // Feasible, as far as Clarabel can tell: nothing to prove.
@@ -890,14 +890,7 @@ impl ClarabelSolver {
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
                 if cone_rows > 0 =>
             {
-                out.status = if eq_conflict {
-                    Status::ContradictoryBoth
-                } else {
-                    Status::ContradictoryInequalities
-                };
-                self.certificate(p, &first.z, eq.map(|e| &e.1[..]), out);
-                out.x.fill(0.0);
-                out.objective = p.objective(out.x.as_ref());
+                self.report_contradiction(p, &first.z, eq, first.iterations, out);
                 return Ok(());
             }
             SolverStatus::Solved
@@ -989,7 +982,7 @@ impl ClarabelSolver {
                     ) && all_finite(&check.z)
                     {
                         let iterations = first.iterations + check.iterations;
-                        self.report_contradiction(p, &check.z, eq, eq_conflict, iterations, out);
+                        self.report_contradiction(p, &check.z, eq, iterations, out);
                         return Ok(());
                     }
                 }
@@ -1070,19 +1063,19 @@ impl ClarabelSolver {
     /// when that pruned certificate is still valid (its residual ||sum y_i k_i|| below 1e-6 of
     /// sum |y_i| ||k_i|| and its b^T y still negative), otherwise every row above 1e-7 of the largest.
     /// Turns `out` into a proven contradiction: Clarabel's infeasibility certificate z names the rows, x is
-    /// zero, and the status says whether the equalities were contradictory too.
+    /// zero, and the status says whether the equalities were contradictory too (`eq`, their projection, is
+    /// there).
     fn report_contradiction(
         &self,
         p: ProblemRef<'_>,
         z: &[f64],
         eq: Option<&(Vec<f64>, Vec<f64>)>,
-        eq_conflict: bool,
         iterations: usize,
         out: &mut Solution,
     ) {
         out.reset(p.num_vars(), p.a.nrows(), p.e.nrows());
         out.iterations = iterations;
-        out.status = if eq_conflict {
+        out.status = if eq.is_some() {
             Status::ContradictoryBoth
         } else {
             Status::ContradictoryInequalities

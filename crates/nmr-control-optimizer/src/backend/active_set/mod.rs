@@ -61,8 +61,8 @@ const TIKHONOV: f64 = 1e-10;
 const MAX_PASSES: usize = 100;
 /// A proof of infeasibility must exceed this many units of rounding (f64::EPSILON) of its own terms.
 const CERTIFICATE_ROUNDING: f64 = 1e3;
-/// So few incremental steps leave x and u at rounding level: no refresh from the factor after them (the hard
-/// set's x errors are unchanged with 4).
+/// So few incremental steps leave x and u at rounding level: no refresh from the factor after them (with 4,
+/// the hard set's x errors move at the rounding level only).
 const STEPS_WITHOUT_REFRESH: usize = 4;
 /// Proximal passes stop when ||R (z_{k+1} - z_k)|| is below this times the scale of R z and g.
 const PASS_TOL: f64 = 1e-13;
@@ -171,6 +171,16 @@ fn residuals(acol: &[f64], b: &[f64], z: &[f64], out: &mut [f64]) {
         *r = -bi;
     }
     gemv_acc(acol, b.len(), z.len(), 1.0, z, out);
+}
+
+/// Column `col` of the column-major `m` (leading dimension w.len()) <- w / norm: a new orthonormal basis column
+/// from a Gram-Schmidt remainder and its norm.
+fn set_unit_column(m: &mut [f64], col: usize, w: &[f64], norm: f64) {
+    let n = w.len();
+    let inv = 1.0 / norm;
+    for (o, v) in m[col * n..col * n + n].iter_mut().zip(w) {
+        *o = v * inv;
+    }
 }
 
 fn grow(v: &mut Vec<f64>, len: usize) {
@@ -284,10 +294,7 @@ impl ActiveSetSolver {
     fn add_to_factor(&mut self, id: usize) {
         let n = self.n;
         let q = self.active.len();
-        let inv = 1.0 / self.d2;
-        for (o, z) in self.qm[q * n..q * n + n].iter_mut().zip(&self.zy[..n]) {
-            *o = z * inv;
-        }
+        set_unit_column(&mut self.qm, q, &self.zy[..n], self.d2);
         self.ra[q * n..q * n + q].copy_from_slice(&self.dv[..q]);
         self.ra[q * n + q] = self.d2;
         self.active.push(id);
@@ -469,12 +476,12 @@ impl ActiveSetSolver {
     /// The dual active-set iterations from a dual-feasible start (x optimal on the active set, u >= 0).
     fn iterate(&mut self, out: &mut Solution) -> Outcome {
         let n = self.n;
-        // The caller has just computed x from the factor (solve_eqp_dual_feasible).
-        let mut refreshed = true;
+        // The caller has just computed x from the factor (solve_eqp_dual_feasible); x and u are refreshed
+        // from it again only after more than STEPS_WITHOUT_REFRESH incremental steps.
         let mut refreshed_at = self.iterations;
         loop {
             let Some((p, mut sp)) = self.most_violated() else {
-                if refreshed || self.iterations - refreshed_at <= STEPS_WITHOUT_REFRESH {
+                if self.iterations - refreshed_at <= STEPS_WITHOUT_REFRESH {
                     return Outcome::Optimal;
                 }
                 // Recompute x from the factor to shed the drift of the incremental steps, then re-check,
@@ -493,11 +500,9 @@ impl ActiveSetSolver {
                         return Outcome::Optimal;
                     }
                 }
-                refreshed = true;
                 refreshed_at = self.iterations;
                 continue;
             };
-            refreshed = false;
             let mut up = 0.0;
             loop {
                 if self.iterations >= self.max_iterations {
@@ -985,10 +990,7 @@ impl ActiveSetSolver {
             // The active normals are independent (the factor holds them); a zero remainder is skipped all
             // the same.
             if nw > 0.0 {
-                let inv = 1.0 / nw;
-                for (o, v) in self.nb[rank * n..rank * n + n].iter_mut().zip(&w[..n]) {
-                    *o = v * inv;
-                }
+                set_unit_column(&mut self.nb, rank, &w[..n], nw);
                 rank += 1;
             }
         }
@@ -1032,10 +1034,7 @@ impl ActiveSetSolver {
                 let (_, nw) =
                     orthogonalize(&self.nb, rank, &mut w[..n], &mut self.rv, &mut self.tmp2);
                 if nw > tol {
-                    let inv = 1.0 / nw;
-                    for (o, v) in self.nb[rank * n..rank * n + n].iter_mut().zip(&w[..n]) {
-                        *o = v * inv;
-                    }
+                    set_unit_column(&mut self.nb, rank, &w[..n], nw);
                     rank += 1;
                 }
             }
