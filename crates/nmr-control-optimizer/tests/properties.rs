@@ -388,6 +388,13 @@ fn native_false_contradiction_regressions() {
             "feasible(13839771645003896584)",
             feasible(13839771645003896584),
         ),
+        // A degenerate vertex (an equality and two rows through one point of the plane) under C of condition
+        // 1.3e6: x recomputed from the unconstrained optimum 4.5e5 away violated the third row by 2e-10, and
+        // that was taken for a contradiction.
+        (
+            "feasible(6651778488532205424)",
+            feasible(6651778488532205424),
+        ),
     ] {
         let (s, _) = both_optimal(&q, what);
         assert!(q.as_ref().max_violation(s.x.as_ref()) < 1e-8, "{what}");
