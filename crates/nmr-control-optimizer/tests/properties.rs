@@ -405,12 +405,22 @@ fn native_false_contradiction_regressions() {
     check_infeasible("native", native(), 16028938544892036638).unwrap();
 }
 
-/// Warm and cold starts once gave x's 2.2e-7 apart (C with one row, two equalities, bounds; objective 0): the
-/// minimum-norm polish kept an x whose projection was "no shorter", the two norms differing by 3e-15, below
-/// their rounding.
+/// Warm and cold starts that once gave different x's:
+/// - 12960225322888070729 (2.2e-7 apart; C with one row, two equalities, bounds; objective 0): the minimum-norm
+///   polish kept an x whose projection was "no shorter", the two norms differing by 3e-15, below their
+///   rounding.
+/// - 13085630855323451138 and 3171021773284776280 (2e-6 and 3.6e-7): at a degenerate optimum one start ended
+///   with a zero-multiplier constraint dropped from the active set, and the polish, projecting on the active
+///   normals only, would have broken it; it now keeps every constraint that binds at x.
 #[test]
-fn warm_and_cold_regression_12960225322888070729() {
-    warm_cold(12960225322888070729).unwrap();
+fn warm_and_cold_regressions() {
+    for seed in [
+        12960225322888070729,
+        13085630855323451138,
+        3171021773284776280,
+    ] {
+        warm_cold(seed).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+    }
 }
 
 /// The infeasible problems that Clarabel missed in a sweep of 2 million seeds (31 of them): `IterationLimit`

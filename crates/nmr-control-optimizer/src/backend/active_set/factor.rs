@@ -435,9 +435,51 @@ simd_dispatch! {
 #[inline(always)]
 fn add_tikhonov_body(r: &mut [f64], n: usize, eps: f64, row: &mut [f64], rt: &mut [f64]) {
     let se = eps.sqrt();
+    rotate_rows_in(r, n, n, row, rt, |j, row| {
+        row[j..n].fill(0.0);
+        row[j] = se;
+        j
+    });
+}
+
+/// Adds the rows scale w_l^T, for the k columns w_l of the column-major n x k `w`, to the upper triangular R
+/// (n x n, leading dimension n) by rotations: on return R^T R is the old R^T R + scale^2 W W^T. `row` (n) and
+/// `rt` (n x n) are scratch.
+#[inline(always)]
+fn add_rows_body(
+    r: &mut [f64],
+    n: usize,
+    w: &[f64],
+    k: usize,
+    scale: f64,
+    row: &mut [f64],
+    rt: &mut [f64],
+) {
+    rotate_rows_in(r, n, k, row, rt, |l, row| {
+        for (o, v) in row[..n].iter_mut().zip(&w[l * n..l * n + n]) {
+            *o = scale * v;
+        }
+        0
+    });
+}
+
+/// Rotates `count` rows into the upper triangular R (n x n, ld n): `fill(l, row)` writes row l into `row` and
+/// returns the index of its first possibly non-zero entry.
+#[inline(always)]
+fn rotate_rows_in(
+    r: &mut [f64],
+    n: usize,
+    count: usize,
+    row: &mut [f64],
+    rt: &mut [f64],
+    mut fill: impl FnMut(usize, &mut [f64]) -> usize,
+) {
     if n < BLOCKED_MIN {
         // Small R: rotate in place, walking its columns (the transposes below would cost more).
-        tikhonov_rotations::<false>(r, n, se, row);
+        for l in 0..count {
+            let from = fill(l, row);
+            rotate_row_in::<false>(r, n, row, from);
+        }
         return;
     }
     // Rotations combine rows, so they run on R's transpose (row-major R): each rotation is then two contiguous
@@ -447,7 +489,10 @@ fn add_tikhonov_body(r: &mut [f64], n: usize, eps: f64, row: &mut [f64], rt: &mu
             rt[i * n + j] = r[j * n + i];
         }
     }
-    tikhonov_rotations::<true>(rt, n, se, row);
+    for l in 0..count {
+        let from = fill(l, row);
+        rotate_row_in::<true>(rt, n, row, from);
+    }
     for j in 0..n {
         for i in 0..=j {
             r[j * n + i] = rt[i * n + j];
@@ -455,29 +500,31 @@ fn add_tikhonov_body(r: &mut [f64], n: usize, eps: f64, row: &mut [f64], rt: &mu
     }
 }
 
-/// The rotations of add_tikhonov on the upper triangle of `m`, stored column-major (entry (k, l) at l n + k)
-/// or, with ROW_MAJOR, row-major (at k n + l, contiguous along a row, so the inner loop vectorises).
+simd_dispatch! {
+    /// [`add_rows_body`], compiled for the baseline and for AVX2.
+    pub fn add_rows(r: &mut [f64], n: usize, w: &[f64], k: usize, scale: f64, row: &mut [f64], rt: &mut [f64]) => add_rows_body
+}
+
+/// Rotates `row` (n, zero before `from`) into the upper triangle of `m`, stored column-major (entry (k, l) at
+/// l n + k) or, with ROW_MAJOR, row-major (at k n + l, contiguous along a row, so the inner loop vectorises):
+/// on return m^T m has gained row row^T and row is zero.
 #[inline(always)]
-fn tikhonov_rotations<const ROW_MAJOR: bool>(m: &mut [f64], n: usize, se: f64, row: &mut [f64]) {
+fn rotate_row_in<const ROW_MAJOR: bool>(m: &mut [f64], n: usize, row: &mut [f64], from: usize) {
     let at = |k: usize, l: usize| if ROW_MAJOR { k * n + l } else { l * n + k };
-    for j in 0..n {
-        row[j..n].fill(0.0);
-        row[j] = se;
-        for k in j..n {
-            if row[k] == 0.0 {
-                continue;
-            }
-            let (c, s, h) = givens(m[at(k, k)], row[k]);
-            m[at(k, k)] = h;
-            row[k] = 0.0;
-            if ROW_MAJOR {
-                rotate(c, s, &mut m[k * n + k + 1..k * n + n], &mut row[k + 1..n]);
-            } else {
-                for l in k + 1..n {
-                    let (a, b) = (m[at(k, l)], row[l]);
-                    m[at(k, l)] = c * a + s * b;
-                    row[l] = c * b - s * a;
-                }
+    for k in from..n {
+        if row[k] == 0.0 {
+            continue;
+        }
+        let (c, s, h) = givens(m[at(k, k)], row[k]);
+        m[at(k, k)] = h;
+        row[k] = 0.0;
+        if ROW_MAJOR {
+            rotate(c, s, &mut m[k * n + k + 1..k * n + n], &mut row[k + 1..n]);
+        } else {
+            for l in k + 1..n {
+                let (a, b) = (m[at(k, l)], row[l]);
+                m[at(k, l)] = c * a + s * b;
+                row[l] = c * b - s * a;
             }
         }
     }
@@ -590,6 +637,28 @@ mod tests {
                     );
                     if a > b {
                         assert_eq!(e1[b * n + a], 0.0, "R_e upper triangular n={n}");
+                    }
+                }
+            }
+            // Dense rows: R_e^T R_e = R^T R + scale^2 W W^T, dispatched and baseline alike.
+            let (k, scale) = (n.div_ceil(3), 0.5);
+            let w = data(n * k, 5 * n as u64);
+            let (mut a1, mut a2) = (rsq.clone(), rsq.clone());
+            add_rows(&mut a1, n, &w, k, scale, &mut row, &mut rt);
+            add_rows_body(&mut a2, n, &w, k, scale, &mut row, &mut rt);
+            assert_eq!(a1, a2, "add_rows n={n}");
+            for a in 0..n {
+                for b in 0..n {
+                    let old: f64 = (0..n).map(|i| rsq[a * n + i] * rsq[b * n + i]).sum();
+                    let new: f64 = (0..n).map(|i| a1[a * n + i] * a1[b * n + i]).sum();
+                    let ww: f64 = (0..k).map(|l| w[l * n + a] * w[l * n + b]).sum();
+                    let want = old + scale * scale * ww;
+                    assert!(
+                        (new - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                        "R_e^T R_e with rows, n={n}"
+                    );
+                    if a > b {
+                        assert_eq!(a1[b * n + a], 0.0, "upper triangular with rows, n={n}");
                     }
                 }
             }

@@ -11,10 +11,15 @@
 //!    for dense C; plane rotations row by row when the zeros of C make that cheaper (a Jacobian over a
 //!    diagonal of damping rows, block-diagonal two-arm problems), chosen by an operation count.
 //! 2. If R is rank deficient (a diagonal entry below `rank_tolerance` times the largest, or no objective rows),
-//!    a Tikhonov term eps = 1e-10 max R_ii^2 (eps = 1 with no objective) is added by rotations, R_e^T R_e =
-//!    R^T R + eps I, and proximal-point passes solve min ||C z - d||^2 + eps ||z - z_k||^2 from z_0 = 0 until
-//!    ||R (z_{k+1} - z_k)|| is negligible. Started at 0 this converges to the minimum-norm optimal point when the
-//!    optimal set is affine. R is kept apart from R_e for the centre solves.
+//!    an orthonormal basis V of its null space is found (Gram-Schmidt of R's rows, completed by unit vectors),
+//!    and the term eps ||V^T z||^2, eps = 1e-10 max ||R e_j||^2 (eps = 1 with no objective), is added by
+//!    rotations: R_e^T R_e = R^T R + eps V V^T. Proximal-point passes solve min ||C z - d||^2 +
+//!    eps ||V^T (z - z_k)||^2 from z_0 = 0 until ||R (z_{k+1} - z_k)|| is negligible; started at 0 this converges
+//!    to the minimum-norm optimal point when the optimal set is affine. The term leaves the directions the
+//!    objective determines unbiased, so when the active normals do not reach into null(R) the first pass is
+//!    already exact and the passes stop there. A last projection removes x's component in
+//!    null(R) ∩ null(binding normals), where rounding is amplified by 1/eps. (If R's rows span everything
+//!    after all, eps I instead and no projection.) R is kept apart from R_e for the centre solves.
 //! 3. The dual active-set iterations work on the images m = R_e^{-T} n of the active normals: a thin
 //!    orthonormal basis Q (n x q) and the triangle R_act with R_e^{-T} N = Q R_act, grown by Gram-Schmidt
 //!    with re-orthogonalisation on every add and kept triangular by plane rotations on every drop. This is
@@ -50,8 +55,8 @@ use crate::columns::{copy_col, copy_mat};
 use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
 
 use factor::{
-    add_tikhonov, givens_qr, householder_qr, qr_costs, reciprocals, rotate_columns, row_supports,
-    solve_upper, solve_upper_transpose, solve_upper_transpose_from,
+    add_rows, add_tikhonov, givens_qr, householder_qr, qr_costs, reciprocals, rotate_columns,
+    row_supports, solve_upper, solve_upper_transpose, solve_upper_transpose_from,
 };
 use kernels::{axpy, dot, gemv_acc, gemv_t, givens, norm2, orthogonalize};
 
@@ -87,9 +92,14 @@ pub struct ActiveSetSolver {
     /// R of C (n x n, column-major), and its largest diagonal entry.
     r: Vec<f64>,
     r_max: f64,
-    /// An orthonormal basis of the row space of [R; N_act^T] (n x n, column-major), for the minimum-norm
-    /// polish of a rank-deficient solve.
+    /// Gram-Schmidt scratch (n x n, column-major): the row space of R and its completion in `null_basis`,
+    /// the active normals in `spans_normal`.
     nb: Vec<f64>,
+    /// For a rank-deficient R: an orthonormal basis V of its null space (n x k_null, column-major), and one of
+    /// the span of the binding normals' coordinates V^T n on it (k_null x kb, `active_null_coords`).
+    vnull: Vec<f64>,
+    k_null: usize,
+    wb: Vec<f64>,
     /// The squared residual of the objective that no z reduces (||d||^2 - ||g||^2).
     rss: f64,
     /// Whether this solve's first pricing scan has checked A x - b for non-finite entries, and found one.
@@ -684,14 +694,47 @@ impl ActiveSetSolver {
         self.re.copy_from_slice(&self.r);
         grow(&mut self.tmp, n.max(me) + n + 1);
         grow(&mut self.tmp2, n + 1);
+        for v in [
+            &mut self.mv,
+            &mut self.zy,
+            &mut self.x,
+            &mut self.xunc,
+            &mut self.zk,
+            &mut self.dv,
+            &mut self.zv,
+            &mut self.rv,
+        ] {
+            grow(v, n.max(1));
+        }
+        grow(&mut self.nb, n * n);
+        grow(&mut self.vnull, n * n);
+        grow(&mut self.wb, n * n);
+        self.k_null = 0;
         if rank_def {
+            // The regularisation goes on R's null space only, R_e^T R_e = R^T R + eps V V^T: directions that the
+            // objective determines are left unbiased, so a solve whose active normals do not reach into the null
+            // space is exact after one pass. If R's rows span everything after all (a small pivot on an
+            // independent column), eps I instead.
+            self.k_null = self.null_basis();
             grow(&mut self.rr, n * n);
-            add_tikhonov(&mut self.re, n, eps, &mut self.tmp, &mut self.rr);
+            if self.k_null > 0 {
+                let k = self.k_null;
+                add_rows(
+                    &mut self.re,
+                    n,
+                    &self.vnull,
+                    k,
+                    eps.sqrt(),
+                    &mut self.tmp,
+                    &mut self.rr,
+                );
+            } else {
+                add_tikhonov(&mut self.re, n, eps, &mut self.tmp, &mut self.rr);
+            }
         }
         grow(&mut self.re_inv, n);
         reciprocals(&self.re, n, n, &mut self.re_inv);
         grow(&mut self.qm, n * n);
-        grow(&mut self.nb, n * n);
         grow(&mut self.ra, n * n);
 
         grow(&mut self.acol, ma * n);
@@ -718,18 +761,6 @@ impl ActiveSetSolver {
         grow(&mut self.hi, n);
         copy_col(&mut self.lo, p.lower);
         copy_col(&mut self.hi, p.upper);
-        for v in [
-            &mut self.mv,
-            &mut self.zy,
-            &mut self.x,
-            &mut self.xunc,
-            &mut self.zk,
-            &mut self.dv,
-            &mut self.zv,
-            &mut self.rv,
-        ] {
-            grow(v, n.max(1));
-        }
         let nid = ma + 2 * n + me;
         if self.is_active.len() != nid {
             self.is_active.resize(nid, false);
@@ -944,6 +975,13 @@ impl ActiveSetSolver {
             if outcome != Outcome::Optimal || !rank_def {
                 break;
             }
+            // With the regularisation on null(R) only, the pass's optimum is the problem's own (its KKT
+            // residual is eps V V^T x) once x has no null-space component that the active normals reach: the
+            // rest of V^T x is rounding in directions the objective and the active constraints ignore, which
+            // the polish projects away.
+            if self.k_null > 0 && !self.null_coupled_exceeds(0.01 * self.feas_tol) {
+                break;
+            }
             let (chg, scale) = self.pass_change();
             pass += 1;
             if chg <= PASS_TOL * scale || chg == 0.0 || pass >= MAX_PASSES {
@@ -1013,72 +1051,263 @@ impl ActiveSetSolver {
         nw <= self.dep_tol * n0
     }
 
-    /// The last step of a rank-deficient solve: x <- its component in the row space of [R; N_act^T].
-    ///
-    /// Points that differ from x by a vector of null([R; N_act^T]) have the same objective and the same active
-    /// constraints, so the component of x in that null space is pure excess norm. The proximal passes remove it
-    /// in exact arithmetic, but a direction of curvature eps keeps the first pass's rounding error amplified
-    /// by 1/eps (seen: 2e-3 on duplicated columns with one objective row). The projection removes it outright.
-    /// It is kept only if it leaves the objective and every constraint as they were (within the tolerances).
-    fn min_norm_polish(&mut self) {
+    /// An orthonormal basis of the null space of R into vnull (n x k); returns k. R's row space first: a
+    /// two-pass Gram-Schmidt of its rows into nb, dropping any remainder below rank_tolerance max ||R e_j||;
+    /// then its completion by unit vectors, each time the one farthest from the span so far (the squared
+    /// distances of e_i sum to the number of vectors still missing, so the farthest is at least 1/sqrt(n)
+    /// away). R's pivots are no shortcut: the QR has no pivoting, and after a dependent column the next pivot
+    /// can be small although its column is independent (all three singular-arm problems of the development
+    /// set have 3-4 small pivots for a null space of 2).
+    #[inline(never)]
+    fn null_basis(&mut self) -> usize {
         let n = self.n;
-        let q = self.active.len();
         let tol_r = self.dep_tol * self.r_max;
+        let mut w = std::mem::take(&mut self.tmp);
         let mut rank = 0;
-        // Orthonormal basis of span(rows of R, active normals): Gram-Schmidt, twice, dropping what is left
-        // below the rank tolerance (relative to R's scale for its rows, to the normal's norm for a normal).
-        for cand in 0..n + q {
+        for i in 0..n {
             if rank == n {
                 break;
             }
-            let mut w = std::mem::take(&mut self.tmp);
-            let is_row = cand < n;
-            if is_row {
-                w[..n].fill(0.0);
-                for j in cand..n {
-                    w[j] = self.r[j * n + cand];
-                }
-            } else {
-                self.normal_into(self.active[cand - n], &mut w);
+            w[..n].fill(0.0);
+            for j in i..n {
+                w[j] = self.r[j * n + i];
             }
             let n0 = norm2(&w[..n]);
-            let tol = if is_row { tol_r } else { self.dep_tol * n0 };
-            if n0 > tol {
+            if n0 > tol_r {
                 let (_, nw) =
                     orthogonalize(&self.nb, rank, &mut w[..n], &mut self.rv, &mut self.tmp2);
-                if nw > tol {
+                if nw > tol_r {
                     set_unit_column(&mut self.nb, rank, &w[..n], nw);
                     rank += 1;
                 }
             }
-            self.tmp = w;
         }
-        if rank == n {
-            // [R; N_act^T] has full column rank: the optimum is unique and x is it.
+        // ||B^T e_i||^2 for the basis B so far.
+        let covered = &mut self.zv[..n];
+        covered.fill(0.0);
+        for c in 0..rank {
+            for (o, v) in covered.iter_mut().zip(&self.nb[c * n..c * n + n]) {
+                *o += v * v;
+            }
+        }
+        let mut k = 0;
+        while rank + k < n {
+            let mut far = 0;
+            for i in 1..n {
+                if covered[i] < covered[far] {
+                    far = i;
+                }
+            }
+            w[..n].fill(0.0);
+            w[far] = 1.0;
+            let (_, nw) = orthogonalize(
+                &self.nb,
+                rank + k,
+                &mut w[..n],
+                &mut self.rv,
+                &mut self.tmp2,
+            );
+            // (The farthest is at least 1/sqrt(n) away; only a NaN ends this early.)
+            if nw.is_nan() || nw <= 0.0 {
+                break;
+            }
+            set_unit_column(&mut self.nb, rank + k, &w[..n], nw);
+            for (o, v) in covered
+                .iter_mut()
+                .zip(&self.nb[(rank + k) * n..(rank + k + 1) * n])
+            {
+                *o += v * v;
+            }
+            k += 1;
+        }
+        self.vnull[..k * n].copy_from_slice(&self.nb[rank * n..(rank + k) * n]);
+        self.tmp = w;
+        k
+    }
+
+    /// The coordinates on the null basis V of the active normals and, if `binding`, of every normal that binds
+    /// at x: an orthonormal basis B of their span in R^k (into wb, k x kb, leading dimension k; returns kb).
+    ///
+    /// Binding are, besides the active constraints, the inactive rows and bounds that hold with equality at x
+    /// (slack within the violation tolerance, from the last pricing scan, which priced this x). A constraint
+    /// with a zero multiplier at a degenerate optimum is dropped or kept by rounding (cold and warm solves
+    /// differed so), and the minimum-norm point keeps it all the same.
+    fn active_null_coords(&mut self, binding: bool) -> usize {
+        let (n, ma) = (self.n, self.ma);
+        let mut w = std::mem::take(&mut self.tmp);
+        let mut kb = 0;
+        for a in 0..self.active.len() {
+            self.add_null_coords(self.active[a], self.dep_tol, &mut kb, &mut w);
+        }
+        if binding {
+            let tol = self.feas_tol;
+            for i in 0..ma {
+                // (A slack below 1e4 tol (1 + |b_i|) first, so that only candidates need their norm: a row
+                // with a larger norm that binds is left to the polish's own check.)
+                let s = self.ares[i];
+                if !self.is_active[i]
+                    && s <= 1e4 * tol * (1.0 + self.bvec[i].abs())
+                    && s <= tol * (self.a_row_norm(i) + self.bvec[i].abs())
+                {
+                    self.add_null_coords(i, self.dep_tol, &mut kb, &mut w);
+                }
+            }
+            for j in 0..n {
+                let (xj, lo, hi) = (self.x[j], self.lo[j], self.hi[j]);
+                // (An infinite bound never binds: inf <= inf would say it does.)
+                if lo > f64::NEG_INFINITY
+                    && !self.is_active[ma + j]
+                    && xj - lo <= tol * (1.0 + lo.abs())
+                {
+                    self.add_null_coords(ma + j, self.dep_tol, &mut kb, &mut w);
+                }
+                if hi < f64::INFINITY
+                    && !self.is_active[ma + n + j]
+                    && hi - xj <= tol * (1.0 + hi.abs())
+                {
+                    self.add_null_coords(ma + n + j, self.dep_tol, &mut kb, &mut w);
+                }
+            }
+        }
+        self.tmp = w;
+        kb
+    }
+
+    /// Whether the part of x's null-space coordinates c = V^T x that the active normals reach, ||B^T c||
+    /// (`active_null_coords`), exceeds tol; B is built one normal at a time and the sum stops as soon as it
+    /// does. Uses dv for c.
+    #[inline(never)]
+    fn null_coupled_exceeds(&mut self, tol: f64) -> bool {
+        let (n, k) = (self.n, self.k_null);
+        gemv_t(&self.vnull, n, k, &self.x[..n], &mut self.dv[..k]);
+        let mut w = std::mem::take(&mut self.tmp);
+        let (mut kb, mut sum) = (0, 0.0);
+        let mut exceeds = false;
+        for a in 0..self.active.len() {
+            if self.add_null_coords(self.active[a], self.dep_tol, &mut kb, &mut w) {
+                let t = dot(&self.wb[(kb - 1) * k..kb * k], &self.dv[..k]);
+                sum += t * t;
+                if sum.sqrt() > tol {
+                    exceeds = true;
+                    break;
+                }
+            }
+        }
+        self.tmp = w;
+        exceeds
+    }
+
+    /// Adds constraint id's normal to the basis B of `active_null_coords` (kb columns so far), unless B
+    /// already spans R^k or the normal's coordinates are within tol ||n|| of its span (with tol =
+    /// rank_tolerance, a normal whose coordinates V^T n are that small lies in R's row space and adds
+    /// nothing). Returns whether B grew. `w` (n) is scratch.
+    fn add_null_coords(&mut self, id: usize, tol: f64, kb: &mut usize, w: &mut [f64]) -> bool {
+        let (n, k) = (self.n, self.k_null);
+        if *kb == k {
+            return false;
+        }
+        self.normal_into(id, w);
+        let n0 = norm2(&w[..n]);
+        let c = &mut self.zy[..k];
+        gemv_t(&self.vnull, n, k, &w[..n], c);
+        let (_, cw) = orthogonalize(&self.wb, *kb, c, &mut self.rv, &mut self.tmp2);
+        if cw > tol * n0 {
+            set_unit_column(&mut self.wb, *kb, c, cw);
+            *kb += 1;
+            return true;
+        }
+        false
+    }
+
+    /// Splits x's null-space coordinates c = V^T x into the part the active normals reach (in span B, see
+    /// `active_null_coords`, kb columns) and the rest, which lies in K = null(R) ∩ null(N_act^T): returns
+    /// their norms and leaves the rest in zy[..k].
+    fn null_parts(&mut self, kb: usize) -> (f64, f64) {
+        let (n, k) = (self.n, self.k_null);
+        let c = &mut self.zy[..k];
+        gemv_t(&self.vnull, n, k, &self.x[..n], c);
+        let (_, free) = orthogonalize(&self.wb, kb, c, &mut self.rv, &mut self.tmp2);
+        (norm2(&self.rv[..kb]), free)
+    }
+
+    /// The last step of a rank-deficient solve: x <- its component in the row space of [R; N_act^T], that is
+    /// x minus its projection on K = null(R) ∩ null(N_act^T) = V null(B^T) (`null_parts`).
+    ///
+    /// Points that differ from x by a vector of K have the same objective and the same active constraints, so
+    /// the component of x in K is pure excess norm. The proximal passes keep it at zero in exact arithmetic,
+    /// but a direction of curvature eps keeps the first pass's rounding error amplified by 1/eps (seen: 2e-3
+    /// on duplicated columns with one objective row, 2e-7 on a singular arm). The projection removes it
+    /// outright. It is kept only if it leaves the objective and every constraint as they were (within the
+    /// tolerances). With V known this costs O(n k q) instead of a basis of the whole row space.
+    #[inline(never)]
+    fn min_norm_polish(&mut self) {
+        let (n, k) = (self.n, self.k_null);
+        if k == 0 {
+            // R's rows span everything: the optimum is unique and x is it.
             return;
         }
-        // x_mn = B B^T x, into zk (free after the passes).
-        gemv_t(&self.nb, n, rank, &self.x[..n], &mut self.rv[..rank]);
-        self.zk[..n].fill(0.0);
-        gemv_acc(&self.nb, n, rank, 1.0, &self.rv[..rank], &mut self.zk[..n]);
-        // Nothing to remove (the usual case: the passes already converged to the minimum-norm point): keep x
-        // without the checks below. (Not "the projection is no shorter": a null-space error of 2e-7 on an x of
-        // norm 7.8 shortens it by 3e-15, within the rounding of the norms, and was kept.)
-        let mut moved = 0.0;
-        for (a, b) in self.zk[..n].iter().zip(&self.x[..n]) {
-            moved += (a - b) * (a - b);
+        let mut kb = self.active_null_coords(true);
+        let mut w = std::mem::take(&mut self.tmp);
+        // A broken constraint joins B however small its coordinates: the move broke it, so at this move's
+        // length they matter (a row within 1e-9 of R's row space, moved 0.8 along K, changes by 1e-9).
+        let tol = CERTIFICATE_ROUNDING * f64::EPSILON;
+        // At most k rounds: each adds a direction to B or ends.
+        while kb < k && self.project_once(kb) {
+            // The projection broke an inactive constraint that binds at x (a zero multiplier at a degenerate
+            // optimum, dropped or kept by rounding): its normal joins B, and the projection is tried again.
+            let (ma, mut grew) = (self.ma, false);
+            for i in 0..ma {
+                let s = self.ares[i];
+                if s < 0.0 && -s > self.feas_tol * (self.a_row_norm(i) + self.bvec[i].abs()) {
+                    grew |= self.add_null_coords(i, tol, &mut kb, &mut w);
+                }
+            }
+            for j in 0..n {
+                let z = self.zk[j];
+                if self.lo[j] - z > self.feas_tol * (1.0 + self.lo[j].abs()) {
+                    grew |= self.add_null_coords(ma + j, tol, &mut kb, &mut w);
+                }
+                if z - self.hi[j] > self.feas_tol * (1.0 + self.hi[j].abs()) {
+                    grew |= self.add_null_coords(ma + n + j, tol, &mut kb, &mut w);
+                }
+            }
+            if !grew {
+                break;
+            }
         }
-        if moved.sqrt() <= 0.01 * self.feas_tol {
-            return;
+        self.tmp = w;
+    }
+
+    /// One try of the polish with B's kb columns: x_mn = x - V c_K into zk. Applies it (x <- x_mn) and returns
+    /// false when it is negligible or keeps the objective and every constraint; returns true, x unchanged,
+    /// when it breaks an inequality or bound (then ares holds A x_mn - b); false, x unchanged, when it breaks
+    /// the objective or an equality.
+    fn project_once(&mut self, kb: usize) -> bool {
+        let (n, k) = (self.n, self.k_null);
+        let (_, moved) = self.null_parts(kb);
+        // x_mn = x - V c_K, into zk (free after the passes); ||x - x_mn|| = ||c_K||.
+        self.zk[..n].copy_from_slice(&self.x[..n]);
+        gemv_acc(&self.vnull, n, k, -1.0, &self.zy[..k], &mut self.zk[..n]);
+        // Nothing to remove (the passes already converged to the minimum-norm point): keep x without the
+        // checks below. (Not "the projection is no shorter": a null-space error of 2e-7 on an x of norm 7.8
+        // shortens it by 3e-15, within the rounding of the norms, and was kept.)
+        if moved <= 0.01 * self.feas_tol {
+            return false;
         }
         // Same objective: ||R (x - x_mn)|| negligible against ||R x|| and ||g|| (the passes' own test, with
         // x_mn in zk as the centre).
         let (chg, scale) = self.pass_change();
         if chg > PASS_TOL * scale {
-            return;
+            return false;
         }
         // Every constraint still holds: rows and bounds within the violation test, equalities as well.
         let (ma, me) = (self.ma, self.me);
+        for i in 0..me {
+            let r = dot(&self.erow[i * n..i * n + n], &self.zk[..n]) - self.fvec[i];
+            if r.abs() > self.feas_tol * (self.enorm[i] + self.fvec[i].abs()) {
+                return false;
+            }
+        }
         residuals(
             &self.acol,
             &self.bvec[..ma],
@@ -1088,7 +1317,7 @@ impl ActiveSetSolver {
         for i in 0..ma {
             let s = self.ares[i];
             if s < 0.0 && -s > self.feas_tol * (self.a_row_norm(i) + self.bvec[i].abs()) {
-                return;
+                return true;
             }
         }
         for j in 0..n {
@@ -1096,16 +1325,11 @@ impl ActiveSetSolver {
             if self.lo[j] - z > self.feas_tol * (1.0 + self.lo[j].abs())
                 || z - self.hi[j] > self.feas_tol * (1.0 + self.hi[j].abs())
             {
-                return;
-            }
-        }
-        for i in 0..me {
-            let r = dot(&self.erow[i * n..i * n + n], &self.zk[..n]) - self.fvec[i];
-            if r.abs() > self.feas_tol * (self.enorm[i] + self.fvec[i].abs()) {
-                return;
+                return true;
             }
         }
         self.x[..n].copy_from_slice(&self.zk[..n]);
+        false
     }
 
     /// Replaces fvec by E z*, z* a least-squares solution of E z = f (proximal passes on
