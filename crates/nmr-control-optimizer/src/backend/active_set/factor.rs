@@ -505,6 +505,79 @@ simd_dispatch! {
     pub fn add_rows(r: &mut [f64], n: usize, w: &[f64], k: usize, scale: f64, row: &mut [f64], rt: &mut [f64]) => add_rows_body
 }
 
+/// An orthonormal basis of the null space of the upper triangular R (n x n, leading dimension n), into `v`
+/// (n x k, column-major); returns k.
+///
+/// Householder QR of R^T, whose columns are R's rows, taken in order: a row whose remainder (its part
+/// orthogonal to the rows kept before it, after the reflections so far) is at most `tol` is dependent and
+/// gets no reflection; each other row gets one. With r rows kept, Q's columns r..n (Q e_j =
+/// H_0 ... H_{r-1} e_j) are an orthonormal basis of the complement of R's row space. `m` (n x n) and `tau`
+/// (n) are scratch.
+#[inline(always)]
+fn null_space_upper_body(
+    r: &[f64],
+    n: usize,
+    tol: f64,
+    m: &mut [f64],
+    tau: &mut [f64],
+    v: &mut [f64],
+) -> usize {
+    // M = R^T: column i is row i of R.
+    for i in 0..n {
+        for j in 0..n {
+            m[i * n + j] = if j >= i { r[j * n + i] } else { 0.0 };
+        }
+    }
+    let mut rank = 0;
+    for i in 0..n {
+        if rank == n {
+            break;
+        }
+        let (head, tail) = m.split_at_mut((i + 1) * n);
+        let col = &mut head[i * n..i * n + n];
+        // The remainder of row i: its entries from `rank` on, after the reflections so far.
+        let alpha = norm2(&col[rank..]);
+        if alpha.is_nan() || alpha <= tol {
+            continue;
+        }
+        // Reflector `rank`: v = x - beta e_0 on rows rank.., stored in place in column i (zero above).
+        let x0 = col[rank];
+        let beta = if x0 >= 0.0 { -alpha } else { alpha };
+        col[rank] = x0 - beta;
+        let t0 = 1.0 / (alpha * (alpha + x0.abs()));
+        let vk = &col[rank..];
+        for j in 0..n - i - 1 {
+            let c = &mut tail[j * n + rank..j * n + n];
+            let t = t0 * dot(vk, c);
+            axpy(-t, vk, c);
+        }
+        // Keep the reflector where the basis step can find it: column `rank` of m is free (rank <= i).
+        tau[rank] = t0;
+        if rank != i {
+            let (lo, hi) = m.split_at_mut(i * n);
+            lo[rank * n..rank * n + n].copy_from_slice(&hi[..n]);
+        }
+        rank += 1;
+    }
+    for l in 0..n - rank {
+        // Q e_j = H_0 ... H_{rank-1} e_j for j = rank + l, the reflections applied last-first.
+        let w = &mut v[l * n..l * n + n];
+        w.fill(0.0);
+        w[rank + l] = 1.0;
+        for k in (0..rank).rev() {
+            let vk = &m[k * n + k..k * n + n];
+            let t = tau[k] * dot(vk, &w[k..]);
+            axpy(-t, vk, &mut w[k..]);
+        }
+    }
+    n - rank
+}
+
+simd_dispatch! {
+    /// [`null_space_upper_body`], compiled for the baseline and for AVX2.
+    pub fn null_space_upper(r: &[f64], n: usize, tol: f64, m: &mut [f64], tau: &mut [f64], v: &mut [f64]) -> usize => null_space_upper_body
+}
+
 /// Rotates `row` (n, zero before `from`) into the upper triangle of `m`, stored column-major (entry (k, l) at
 /// l n + k) or, with ROW_MAJOR, row-major (at k n + l, contiguous along a row, so the inner loop vectorises):
 /// on return m^T m has gained row row^T and row is zero.
@@ -557,6 +630,58 @@ mod tests {
             r[j * ld + j] = 1.0 + r[j * ld + j].abs();
         }
         r
+    }
+
+    #[test]
+    fn null_space_of_a_rank_deficient_factor() {
+        for (n, r, m) in [
+            (2, 1, 2),
+            (7, 5, 6),
+            (7, 3, 13),
+            (13, 9, 13),
+            (26, 20, 30),
+            (40, 30, 30),
+        ] {
+            // C = A B (m x n, rank r), with a dependent column between independent ones, then R from its QR.
+            let a = data(m * r, (n * 7 + r) as u64);
+            let b = data(r * n, (n * 11 + r) as u64);
+            let mut c = vec![0.0; m * n];
+            for j in 0..n {
+                for i in 0..m {
+                    c[j * m + i] = (0..r).map(|l| a[l * m + i] * b[j * r + l]).sum();
+                }
+            }
+            householder_qr(&mut c, m, n, n);
+            let mut rr = vec![0.0; n * n];
+            for j in 0..n {
+                for i in 0..=j.min(m - 1) {
+                    rr[j * n + i] = c[j * m + i];
+                }
+            }
+            let rmax = (0..n)
+                .map(|j| norm2(&rr[j * n..j * n + j + 1]))
+                .fold(0.0, f64::max);
+            let (mut m1, mut m2) = (vec![0.0; n * n], vec![0.0; n * n]);
+            let (mut t1, mut t2) = (vec![0.0; n], vec![0.0; n]);
+            let (mut v1, mut v2) = (vec![0.0; n * n], vec![0.0; n * n]);
+            let k = null_space_upper(&rr, n, 1e-9 * rmax, &mut m1, &mut t1, &mut v1);
+            let k2 = null_space_upper_body(&rr, n, 1e-9 * rmax, &mut m2, &mut t2, &mut v2);
+            assert_eq!((k, &v1), (k2, &v2), "dispatched n={n}");
+            assert_eq!(k, n - r, "nullity n={n} r={r}");
+            for l in 0..k {
+                let vl = &v1[l * n..l * n + n];
+                // R v = 0 (to the rank tolerance), and V orthonormal.
+                for i in 0..n {
+                    let rv: f64 = (i..n).map(|j| rr[j * n + i] * vl[j]).sum();
+                    assert!(rv.abs() <= 1e-9 * rmax, "R v = 0, n={n} l={l}: {rv}");
+                }
+                for l2 in 0..k {
+                    let d = dot(vl, &v1[l2 * n..l2 * n + n]);
+                    let want = if l == l2 { 1.0 } else { 0.0 };
+                    assert!((d - want).abs() <= 1e-12, "orthonormal, n={n}");
+                }
+            }
+        }
     }
 
     #[test]

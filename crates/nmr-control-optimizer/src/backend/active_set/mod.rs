@@ -55,8 +55,8 @@ use crate::columns::{copy_col, copy_mat};
 use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
 
 use factor::{
-    add_rows, add_tikhonov, givens_qr, householder_qr, qr_costs, reciprocals, rotate_columns,
-    row_supports, solve_upper, solve_upper_transpose, solve_upper_transpose_from,
+    add_rows, add_tikhonov, givens_qr, householder_qr, null_space_upper, qr_costs, reciprocals,
+    rotate_columns, row_supports, solve_upper, solve_upper_transpose, solve_upper_transpose_from,
 };
 use kernels::{axpy, dot, gemv_acc, gemv_t, givens, norm2, orthogonalize};
 
@@ -1051,78 +1051,22 @@ impl ActiveSetSolver {
         nw <= self.dep_tol * n0
     }
 
-    /// An orthonormal basis of the null space of R into vnull (n x k); returns k. R's row space first: a
-    /// two-pass Gram-Schmidt of its rows into nb, dropping any remainder below rank_tolerance max ||R e_j||;
-    /// then its completion by unit vectors, each time the one farthest from the span so far (the squared
-    /// distances of e_i sum to the number of vectors still missing, so the farthest is at least 1/sqrt(n)
-    /// away). R's pivots are no shortcut: the QR has no pivoting, and after a dependent column the next pivot
-    /// can be small although its column is independent (all three singular-arm problems of the development
-    /// set have 3-4 small pivots for a null space of 2).
+    /// An orthonormal basis of the null space of R into vnull (n x k); returns k. A row of R within
+    /// rank_tolerance max ||R e_j|| of the span of the rows before it is dependent ([`null_space_upper`]). R's
+    /// pivots are no shortcut: the QR has no pivoting, and after a dependent column the next pivot can be
+    /// small although its column is independent (all three singular-arm problems of the development set have
+    /// 3-4 small pivots for a null space of 2).
     #[inline(never)]
     fn null_basis(&mut self) -> usize {
-        let n = self.n;
         let tol_r = self.dep_tol * self.r_max;
-        let mut w = std::mem::take(&mut self.tmp);
-        let mut rank = 0;
-        for i in 0..n {
-            if rank == n {
-                break;
-            }
-            w[..n].fill(0.0);
-            for j in i..n {
-                w[j] = self.r[j * n + i];
-            }
-            let n0 = norm2(&w[..n]);
-            if n0 > tol_r {
-                let (_, nw) =
-                    orthogonalize(&self.nb, rank, &mut w[..n], &mut self.rv, &mut self.tmp2);
-                if nw > tol_r {
-                    set_unit_column(&mut self.nb, rank, &w[..n], nw);
-                    rank += 1;
-                }
-            }
-        }
-        // ||B^T e_i||^2 for the basis B so far.
-        let covered = &mut self.zv[..n];
-        covered.fill(0.0);
-        for c in 0..rank {
-            for (o, v) in covered.iter_mut().zip(&self.nb[c * n..c * n + n]) {
-                *o += v * v;
-            }
-        }
-        let mut k = 0;
-        while rank + k < n {
-            let mut far = 0;
-            for i in 1..n {
-                if covered[i] < covered[far] {
-                    far = i;
-                }
-            }
-            w[..n].fill(0.0);
-            w[far] = 1.0;
-            let (_, nw) = orthogonalize(
-                &self.nb,
-                rank + k,
-                &mut w[..n],
-                &mut self.rv,
-                &mut self.tmp2,
-            );
-            // (The farthest is at least 1/sqrt(n) away; only a NaN ends this early.)
-            if nw.is_nan() || nw <= 0.0 {
-                break;
-            }
-            set_unit_column(&mut self.nb, rank + k, &w[..n], nw);
-            for (o, v) in covered
-                .iter_mut()
-                .zip(&self.nb[(rank + k) * n..(rank + k + 1) * n])
-            {
-                *o += v * v;
-            }
-            k += 1;
-        }
-        self.vnull[..k * n].copy_from_slice(&self.nb[rank * n..(rank + k) * n]);
-        self.tmp = w;
-        k
+        null_space_upper(
+            &self.r,
+            self.n,
+            tol_r,
+            &mut self.nb,
+            &mut self.rv,
+            &mut self.vnull,
+        )
     }
 
     /// The coordinates on the null basis V of the active normals and, if `binding`, of every normal that binds
