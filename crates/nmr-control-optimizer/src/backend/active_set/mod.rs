@@ -11,7 +11,7 @@
 //!    for dense C; plane rotations row by row when the zeros of C make that cheaper (a Jacobian over a
 //!    diagonal of damping rows, block-diagonal two-arm problems), chosen by an operation count.
 //! 2. If R is rank deficient (a diagonal entry below `rank_tolerance` times the largest, or no objective rows),
-//!    an orthonormal basis V of its null space is found (Gram-Schmidt of R's rows, completed by unit vectors),
+//!    an orthonormal basis V of its null space is found (Householder reflections of R's rows in order),
 //!    and the term eps ||V^T z||^2, eps = 1e-10 max ||R e_j||^2 (eps = 1 with no objective), is added by
 //!    rotations: R_e^T R_e = R^T R + eps V V^T. Proximal-point passes solve min ||C z - d||^2 +
 //!    eps ||V^T (z - z_k)||^2 from z_0 = 0 until ||R (z_{k+1} - z_k)|| is negligible; started at 0 this converges
@@ -92,8 +92,8 @@ pub struct ActiveSetSolver {
     /// R of C (n x n, column-major), and its largest diagonal entry.
     r: Vec<f64>,
     r_max: f64,
-    /// Gram-Schmidt scratch (n x n, column-major): the row space of R and its completion in `null_basis`,
-    /// the active normals in `spans_normal`.
+    /// Scratch (n x n, column-major): R^T and its reflections in `null_basis`, the Gram-Schmidt basis of the
+    /// active normals in `spans_normal`.
     nb: Vec<f64>,
     /// For a rank-deficient R: an orthonormal basis V of its null space (n x k_null, column-major), and one of
     /// the span of the binding normals' coordinates V^T n on it (k_null x kb, `active_null_coords`).
