@@ -1201,17 +1201,16 @@ impl ActiveSetSolver {
             // optimum, dropped or kept by rounding): its normal joins B, and the projection is tried again.
             let (ma, mut grew) = (self.ma, false);
             for i in 0..ma {
-                let s = self.ares[i];
-                if s < 0.0 && -s > self.feas_tol * (self.a_row_norm(i) + self.bvec[i].abs()) {
+                if self.row_broken(i) {
                     grew |= self.add_null_coords(i, tol, &mut kb, &mut w);
                 }
             }
             for j in 0..n {
-                let z = self.zk[j];
-                if self.lo[j] - z > self.feas_tol * (1.0 + self.lo[j].abs()) {
+                let (below, above) = self.bound_broken(j);
+                if below {
                     grew |= self.add_null_coords(ma + j, tol, &mut kb, &mut w);
                 }
-                if z - self.hi[j] > self.feas_tol * (1.0 + self.hi[j].abs()) {
+                if above {
                     grew |= self.add_null_coords(ma + n + j, tol, &mut kb, &mut w);
                 }
             }
@@ -1259,21 +1258,32 @@ impl ActiveSetSolver {
             &mut self.ares[..ma],
         );
         for i in 0..ma {
-            let s = self.ares[i];
-            if s < 0.0 && -s > self.feas_tol * (self.a_row_norm(i) + self.bvec[i].abs()) {
+            if self.row_broken(i) {
                 return true;
             }
         }
         for j in 0..n {
-            let z = self.zk[j];
-            if self.lo[j] - z > self.feas_tol * (1.0 + self.lo[j].abs())
-                || z - self.hi[j] > self.feas_tol * (1.0 + self.hi[j].abs())
-            {
+            if self.bound_broken(j) != (false, false) {
                 return true;
             }
         }
         self.x[..n].copy_from_slice(&self.zk[..n]);
         false
+    }
+
+    /// Whether row i is violated at the polish's candidate (ares = A x_mn - b), by the violation test.
+    fn row_broken(&mut self, i: usize) -> bool {
+        let s = self.ares[i];
+        s < 0.0 && -s > self.feas_tol * (self.a_row_norm(i) + self.bvec[i].abs())
+    }
+
+    /// Whether the polish's candidate x_mn (in zk) breaks variable j's lower and upper bound.
+    fn bound_broken(&self, j: usize) -> (bool, bool) {
+        let (z, lo, hi) = (self.zk[j], self.lo[j], self.hi[j]);
+        (
+            lo - z > self.feas_tol * (1.0 + lo.abs()),
+            z - hi > self.feas_tol * (1.0 + hi.abs()),
+        )
     }
 
     /// Replaces fvec by E z*, z* a least-squares solution of E z = f (proximal passes on
