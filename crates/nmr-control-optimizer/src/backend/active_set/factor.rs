@@ -642,7 +642,7 @@ mod tests {
             (26, 20, 30),
             (40, 30, 30),
         ] {
-            // C = A B (m x n, rank r), with a dependent column between independent ones, then R from its QR.
+            // C = A B (m x n, rank r: its first r columns independent, the rest dependent), then R from its QR.
             let a = data(m * r, (n * 7 + r) as u64);
             let b = data(r * n, (n * 11 + r) as u64);
             let mut c = vec![0.0; m * n];

@@ -296,7 +296,7 @@ pub fn orthogonalize(
     gemv_t(q, n, k, w, &mut coef[..k]);
     gemv_acc(q, n, k, -1.0, &coef[..k], w);
     let mut after = norm2(w);
-    if k > 0 && after < 0.1 * before {
+    if after < 0.1 * before {
         gemv_t(q, n, k, w, &mut scratch[..k]);
         gemv_acc(q, n, k, -1.0, &scratch[..k], w);
         for (c, s) in coef[..k].iter_mut().zip(&scratch[..k]) {

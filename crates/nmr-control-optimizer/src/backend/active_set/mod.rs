@@ -69,6 +69,9 @@ const CERTIFICATE_ROUNDING: f64 = 1e3;
 /// So few incremental steps leave x and u at rounding level: no refresh from the factor after them (with 4,
 /// the hard set's x errors move at the rounding level only).
 const STEPS_WITHOUT_REFRESH: usize = 4;
+/// A constraint the minimum-norm projection breaks joins its basis once its null-space coordinates exceed this
+/// many times its norm (rounding level: the projection moved x along them, so they matter at that length).
+const BROKEN_COORDS: f64 = 1e3 * f64::EPSILON;
 /// Proximal passes stop when ||R (z_{k+1} - z_k)|| is below this times the scale of R z and g.
 const PASS_TOL: f64 = 1e-13;
 
@@ -96,7 +99,7 @@ pub struct ActiveSetSolver {
     /// active normals in `spans_normal`.
     nb: Vec<f64>,
     /// For a rank-deficient R: an orthonormal basis V of its null space (n x k_null, column-major), and one of
-    /// the span of the binding normals' coordinates V^T n on it (k_null x kb, `active_null_coords`).
+    /// the span of the binding normals' coordinates V^T n on it (k_null x kb, `binding_null_coords`).
     vnull: Vec<f64>,
     k_null: usize,
     wb: Vec<f64>,
@@ -1069,57 +1072,54 @@ impl ActiveSetSolver {
         )
     }
 
-    /// The coordinates on the null basis V of the active normals and, if `binding`, of every normal that binds
-    /// at x: an orthonormal basis B of their span in R^k (into wb, k x kb, leading dimension k; returns kb).
+    /// The coordinates on the null basis V of every normal that binds at x: an orthonormal basis B of their span
+    /// in R^k (into wb, k x kb, leading dimension k; returns kb).
     ///
     /// Binding are, besides the active constraints, the inactive rows and bounds that hold with equality at x
     /// (slack within the violation tolerance, from the last pricing scan, which priced this x). A constraint
     /// with a zero multiplier at a degenerate optimum is dropped or kept by rounding (cold and warm solves
     /// differed so), and the minimum-norm point keeps it all the same.
-    fn active_null_coords(&mut self, binding: bool) -> usize {
-        let (n, ma) = (self.n, self.ma);
+    fn binding_null_coords(&mut self) -> usize {
+        let (n, ma, tol) = (self.n, self.ma, self.feas_tol);
         let mut w = std::mem::take(&mut self.tmp);
         let mut kb = 0;
         for a in 0..self.active.len() {
             self.add_null_coords(self.active[a], self.dep_tol, &mut kb, &mut w);
         }
-        if binding {
-            let tol = self.feas_tol;
-            for i in 0..ma {
-                // (A slack below 1e4 tol (1 + |b_i|) first, so that only candidates need their norm: a row
-                // with a larger norm that binds is left to the polish's own check.)
-                let s = self.ares[i];
-                if !self.is_active[i]
-                    && s <= 1e4 * tol * (1.0 + self.bvec[i].abs())
-                    && s <= tol * (self.a_row_norm(i) + self.bvec[i].abs())
-                {
-                    self.add_null_coords(i, self.dep_tol, &mut kb, &mut w);
-                }
+        for i in 0..ma {
+            // (A slack below 1e4 tol (1 + |b_i|) first, so that only candidates need their norm: a row with a
+            // larger norm that binds is left to the polish's own check.)
+            let s = self.ares[i];
+            if !self.is_active[i]
+                && s <= 1e4 * tol * (1.0 + self.bvec[i].abs())
+                && s <= tol * (self.a_row_norm(i) + self.bvec[i].abs())
+            {
+                self.add_null_coords(i, self.dep_tol, &mut kb, &mut w);
             }
-            for j in 0..n {
-                let (xj, lo, hi) = (self.x[j], self.lo[j], self.hi[j]);
-                // (An infinite bound never binds: inf <= inf would say it does.)
-                if lo > f64::NEG_INFINITY
-                    && !self.is_active[ma + j]
-                    && xj - lo <= tol * (1.0 + lo.abs())
-                {
-                    self.add_null_coords(ma + j, self.dep_tol, &mut kb, &mut w);
-                }
-                if hi < f64::INFINITY
-                    && !self.is_active[ma + n + j]
-                    && hi - xj <= tol * (1.0 + hi.abs())
-                {
-                    self.add_null_coords(ma + n + j, self.dep_tol, &mut kb, &mut w);
-                }
+        }
+        for j in 0..n {
+            let (xj, lo, hi) = (self.x[j], self.lo[j], self.hi[j]);
+            // (An infinite bound never binds: inf <= inf would say it does.)
+            if lo > f64::NEG_INFINITY
+                && !self.is_active[ma + j]
+                && xj - lo <= tol * (1.0 + lo.abs())
+            {
+                self.add_null_coords(ma + j, self.dep_tol, &mut kb, &mut w);
+            }
+            if hi < f64::INFINITY
+                && !self.is_active[ma + n + j]
+                && hi - xj <= tol * (1.0 + hi.abs())
+            {
+                self.add_null_coords(ma + n + j, self.dep_tol, &mut kb, &mut w);
             }
         }
         self.tmp = w;
         kb
     }
 
-    /// Whether the part of x's null-space coordinates c = V^T x that the active normals reach, ||B^T c||
-    /// (`active_null_coords`), exceeds tol; B is built one normal at a time and the sum stops as soon as it
-    /// does. Uses dv for c.
+    /// Whether the part of x's null-space coordinates c = V^T x that the active normals reach, ||B^T c|| with B
+    /// an orthonormal basis of their coordinates (as `binding_null_coords` builds it, active normals only),
+    /// exceeds tol; B is built one normal at a time and the sum stops as soon as it does. Uses dv for c.
     #[inline(never)]
     fn null_coupled_exceeds(&mut self, tol: f64) -> bool {
         let (n, k) = (self.n, self.k_null);
@@ -1141,7 +1141,7 @@ impl ActiveSetSolver {
         exceeds
     }
 
-    /// Adds constraint id's normal to the basis B of `active_null_coords` (kb columns so far), unless B
+    /// Adds constraint id's normal to the basis B of `binding_null_coords` (kb columns so far), unless B
     /// already spans R^k or the normal's coordinates are within tol ||n|| of its span (with tol =
     /// rank_tolerance, a normal whose coordinates V^T n are that small lies in R's row space and adds
     /// nothing). Returns whether B grew. `w` (n) is scratch.
@@ -1163,19 +1163,17 @@ impl ActiveSetSolver {
         false
     }
 
-    /// Splits x's null-space coordinates c = V^T x into the part the active normals reach (in span B, see
-    /// `active_null_coords`, kb columns) and the rest, which lies in K = null(R) ∩ null(N_act^T): returns
-    /// their norms and leaves the rest in zy[..k].
-    fn null_parts(&mut self, kb: usize) -> (f64, f64) {
+    /// The part of x's null-space coordinates c = V^T x that B's kb columns (`binding_null_coords`) do not
+    /// reach, which lies in K = null(R) ∩ null(binding normals): left in zy[..k], and its norm returned.
+    fn null_free_part(&mut self, kb: usize) -> f64 {
         let (n, k) = (self.n, self.k_null);
         let c = &mut self.zy[..k];
         gemv_t(&self.vnull, n, k, &self.x[..n], c);
-        let (_, free) = orthogonalize(&self.wb, kb, c, &mut self.rv, &mut self.tmp2);
-        (norm2(&self.rv[..kb]), free)
+        orthogonalize(&self.wb, kb, c, &mut self.rv, &mut self.tmp2).1
     }
 
     /// The last step of a rank-deficient solve: x <- its component in the row space of [R; N_act^T], that is
-    /// x minus its projection on K = null(R) ∩ null(N_act^T) = V null(B^T) (`null_parts`).
+    /// x minus its projection on K = null(R) ∩ null(N_act^T) = V null(B^T) (`null_free_part`).
     ///
     /// Points that differ from x by a vector of K have the same objective and the same active constraints, so
     /// the component of x in K is pure excess norm. The proximal passes keep it at zero in exact arithmetic,
@@ -1190,11 +1188,12 @@ impl ActiveSetSolver {
             // R's rows span everything: the optimum is unique and x is it.
             return;
         }
-        let mut kb = self.active_null_coords(true);
+        let mut kb = self.binding_null_coords();
         let mut w = std::mem::take(&mut self.tmp);
-        // A broken constraint joins B however small its coordinates: the move broke it, so at this move's
-        // length they matter (a row within 1e-9 of R's row space, moved 0.8 along K, changes by 1e-9).
-        let tol = CERTIFICATE_ROUNDING * f64::EPSILON;
+        // A broken constraint joins B however small its coordinates (down to BROKEN_COORDS): the move broke
+        // it, so at this move's length they matter (a row within 1e-9 of R's row space, moved 0.8 along K,
+        // changes by 1e-9).
+        let tol = BROKEN_COORDS;
         // At most k rounds: each adds a direction to B or ends.
         while kb < k && self.project_once(kb) {
             // The projection broke an inactive constraint that binds at x (a zero multiplier at a degenerate
@@ -1227,7 +1226,7 @@ impl ActiveSetSolver {
     /// the objective or an equality.
     fn project_once(&mut self, kb: usize) -> bool {
         let (n, k) = (self.n, self.k_null);
-        let (_, moved) = self.null_parts(kb);
+        let moved = self.null_free_part(kb);
         // x_mn = x - V c_K, into zk (free after the passes); ||x - x_mn|| = ||c_K||.
         self.zk[..n].copy_from_slice(&self.x[..n]);
         gemv_acc(&self.vnull, n, k, -1.0, &self.zy[..k], &mut self.zk[..n]);
