@@ -1,14 +1,17 @@
 //! Dense factorisations on column-major slices: Householder QR, triangular solves and inverses, and the plane
 //! rotations that keep the active set's factors up to date.
 
-use super::kernels::{axpy, dot, dot2, dot4, gemv_acc_body, givens, norm2, rotate, simd_dispatch};
+use super::kernels::{
+    LONG_COLUMNS, axpy, dot, dot2, dot4, dot4_sized, gemv_acc_body, givens, norm2, rotate,
+    simd_dispatch,
+};
 
 /// In-place Householder QR of the m x ncols column-major matrix `w` (leading dimension m). Reflections are
 /// generated from the first `nref` columns (k < min(m, nref)) and applied to every later column, so a trailing
 /// right-hand-side column comes out as Q^T d. On return the upper triangle holds R (below-diagonal entries are
 /// left as scratch).
 #[inline(always)]
-fn householder_qr_body(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
+fn householder_qr_body<const LONG: bool>(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
     let kmax = m.min(nref);
     for k in 0..kmax {
         let (head, tail) = w.split_at_mut((k + 1) * m);
@@ -61,7 +64,7 @@ fn householder_qr_body(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
                 &mut c[k..k + last],
                 &mut d[k..k + last],
             );
-            let [s0, s1, s2, s3] = dot4(v, c0, c1, c2, c3);
+            let [s0, s1, s2, s3] = dot4_sized::<LONG>(v, c0, c1, c2, c3);
             let (t0, t1, t2, t3) = (scale * s0, scale * s1, scale * s2, scale * s3);
             for i in 0..last {
                 let vi = v[i];
@@ -118,9 +121,19 @@ fn reflect8(v: &[f64; 8], tail: &mut [f64], m: usize, k: usize, scale: f64, rest
     }
 }
 
+/// [`householder_qr_body`] instantiated for the column length m.
+#[inline(always)]
+fn householder_qr_sized(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
+    if m >= LONG_COLUMNS {
+        householder_qr_body::<true>(w, m, ncols, nref);
+    } else {
+        householder_qr_body::<false>(w, m, ncols, nref);
+    }
+}
+
 simd_dispatch! {
     /// [`householder_qr_body`], compiled for the baseline and for AVX2.
-    pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) => householder_qr_body
+    pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) => householder_qr_sized
 }
 
 /// The zero pattern of the rows of a column-major m x n matrix: for each row its first and last non-zero column
@@ -514,7 +527,7 @@ simd_dispatch! {
 /// H_0 ... H_{r-1} e_j) are an orthonormal basis of the complement of R's row space. `m` (n x n) and `tau`
 /// (n) are scratch.
 #[inline(always)]
-fn null_space_upper_body(
+fn null_space_upper_body<const LONG: bool>(
     r: &[f64],
     n: usize,
     tol: f64,
@@ -546,7 +559,19 @@ fn null_space_upper_body(
         col[rank] = x0 - beta;
         let t0 = 1.0 / (alpha * (alpha + x0.abs()));
         let vk = &col[rank..];
-        for j in 0..n - i - 1 {
+        // Four columns per sweep when they are long: their dot products share the loads of vk (the same sums as
+        // one at a time).
+        let rest = n - i - 1;
+        let mut j = 0;
+        while LONG && j + 4 <= rest {
+            let cs = |t: usize| &tail[(j + t) * n + rank..(j + t) * n + n];
+            let d = dot4(vk, cs(0), cs(1), cs(2), cs(3));
+            for (t, dt) in d.iter().enumerate() {
+                axpy(-t0 * dt, vk, &mut tail[(j + t) * n + rank..(j + t) * n + n]);
+            }
+            j += 4;
+        }
+        for j in j..rest {
             let c = &mut tail[j * n + rank..j * n + n];
             let t = t0 * dot(vk, c);
             axpy(-t, vk, c);
@@ -573,9 +598,26 @@ fn null_space_upper_body(
     n - rank
 }
 
+/// [`null_space_upper_body`] instantiated for the order n.
+#[inline(always)]
+fn null_space_upper_sized(
+    r: &[f64],
+    n: usize,
+    tol: f64,
+    m: &mut [f64],
+    tau: &mut [f64],
+    v: &mut [f64],
+) -> usize {
+    if n >= LONG_COLUMNS {
+        null_space_upper_body::<true>(r, n, tol, m, tau, v)
+    } else {
+        null_space_upper_body::<false>(r, n, tol, m, tau, v)
+    }
+}
+
 simd_dispatch! {
     /// [`null_space_upper_body`], compiled for the baseline and for AVX2.
-    pub fn null_space_upper(r: &[f64], n: usize, tol: f64, m: &mut [f64], tau: &mut [f64], v: &mut [f64]) -> usize => null_space_upper_body
+    pub fn null_space_upper(r: &[f64], n: usize, tol: f64, m: &mut [f64], tau: &mut [f64], v: &mut [f64]) -> usize => null_space_upper_sized
 }
 
 /// Rotates `row` (n, zero before `from`) into the upper triangle of `m`, stored column-major (entry (k, l) at
@@ -665,7 +707,7 @@ mod tests {
             let (mut t1, mut t2) = (vec![0.0; n], vec![0.0; n]);
             let (mut v1, mut v2) = (vec![0.0; n * n], vec![0.0; n * n]);
             let k = null_space_upper(&rr, n, 1e-9 * rmax, &mut m1, &mut t1, &mut v1);
-            let k2 = null_space_upper_body(&rr, n, 1e-9 * rmax, &mut m2, &mut t2, &mut v2);
+            let k2 = null_space_upper_sized(&rr, n, 1e-9 * rmax, &mut m2, &mut t2, &mut v2);
             assert_eq!((k, &v1), (k2, &v2), "dispatched n={n}");
             assert_eq!(k, n - r, "nullity n={n} r={r}");
             for l in 0..k {
@@ -699,7 +741,7 @@ mod tests {
                 }
                 let (mut h1, mut h2) = (c.clone(), c.clone());
                 householder_qr(&mut h1, m, n + 1, n);
-                householder_qr_body(&mut h2, m, n + 1, n);
+                householder_qr_sized(&mut h2, m, n + 1, n);
                 assert_eq!(h1, h2, "householder m={m} n={n}");
                 let (mut f1, mut l1, mut f2, mut l2) =
                     (vec![0; m], vec![0; m], vec![0; m], vec![0; m]);

@@ -58,7 +58,9 @@ fn lane_sum(acc: &[f64; L]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
-/// x . y over the common length, in four lanes.
+/// x . y over the common length, in four lanes: lane l takes the entries i = l mod 4, the lanes are added as
+/// [`lane_sum`] does, then the remainder in order. (Mostly short here: the long dot products of the dense kernels
+/// go four at a time through [`dot4`].)
 #[inline(always)]
 pub fn dot(x: &[f64], y: &[f64]) -> f64 {
     let n = x.len().min(y.len());
@@ -77,8 +79,44 @@ pub fn dot(x: &[f64], y: &[f64]) -> f64 {
 
 /// [v . c0, v . c1, v . c2, v . c3] over v's length (each c_k at least as long), in four lanes each: v is loaded
 /// once for four independent sums.
+///
+/// From 8 entries on, on a CPU with AVX2, this runs [`dot4_avx2`], written with explicit vector instructions: left to itself the
+/// compiler vectorises [`dot4_lanes`] across the four sums instead of along the lanes, with a transpose of
+/// every loaded block (38 instructions per block of four rows instead of 14).
 #[inline(always)]
 pub fn dot4(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if v.len() >= 2 * L && std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU was just checked to support AVX2, the only feature `dot4_avx2` enables.
+        return unsafe { dot4_avx2(v, c0, c1, c2, c3) };
+    }
+    dot4_lanes(v, c0, c1, c2, c3)
+}
+
+/// [`dot4`] for a kernel instantiated for long vectors (LONG), [`dot4_lanes`] otherwise: the same sums, but a
+/// kernel run on short columns keeps the portable code, whose loops the run-time choice would only enlarge.
+#[inline(always)]
+pub fn dot4_sized<const LONG: bool>(
+    v: &[f64],
+    c0: &[f64],
+    c1: &[f64],
+    c2: &[f64],
+    c3: &[f64],
+) -> [f64; 4] {
+    if LONG {
+        dot4(v, c0, c1, c2, c3)
+    } else {
+        dot4_lanes(v, c0, c1, c2, c3)
+    }
+}
+
+/// The column length from which a kernel takes the [`dot4_sized`] path for long vectors.
+pub const LONG_COLUMNS: usize = 16;
+
+/// [`dot4`] in portable code: lane l of each sum takes the entries i = l mod 4, the lanes are added as
+/// [`lane_sum`] does, then the remainder in order.
+#[inline(always)]
+pub fn dot4_lanes(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> [f64; 4] {
     let n = v.len();
     let (vc, vr) = v.as_chunks::<L>();
     let (c0c, c0r) = c0[..n].as_chunks::<L>();
@@ -105,6 +143,59 @@ pub fn dot4(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> [f64; 
         s[1] += vi * c1r[i];
         s[2] += vi * c2r[i];
         s[3] += vi * c3r[i];
+    }
+    s
+}
+
+/// [`dot4_lanes`] in AVX2 instructions, the same operations in the same order (no FMA), so the same bits: one
+/// 256-bit accumulator per sum, lane l on entries i = l mod 4; the horizontal adds pair lanes 0 + 1 and 2 + 3 of
+/// every sum, and the two 128-bit halves are added last, which is `lane_sum`'s order.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn dot4_avx2(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> [f64; 4] {
+    use std::arch::x86_64::{
+        _mm256_add_pd, _mm256_hadd_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_permute2f128_pd,
+        _mm256_setzero_pd, _mm256_storeu_pd,
+    };
+    let n = v.len();
+    let (c0, c1, c2, c3) = (&c0[..n], &c1[..n], &c2[..n], &c3[..n]);
+    let full = n - n % L;
+    let (mut a0, mut a1, mut a2, mut a3) = (
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+    );
+    let mut i = 0;
+    while i < full {
+        // SAFETY: i + 4 <= full <= n, the length of v and of each (re-sliced) c_k.
+        unsafe {
+            let vv = _mm256_loadu_pd(v.as_ptr().add(i));
+            a0 = _mm256_add_pd(a0, _mm256_mul_pd(vv, _mm256_loadu_pd(c0.as_ptr().add(i))));
+            a1 = _mm256_add_pd(a1, _mm256_mul_pd(vv, _mm256_loadu_pd(c1.as_ptr().add(i))));
+            a2 = _mm256_add_pd(a2, _mm256_mul_pd(vv, _mm256_loadu_pd(c2.as_ptr().add(i))));
+            a3 = _mm256_add_pd(a3, _mm256_mul_pd(vv, _mm256_loadu_pd(c3.as_ptr().add(i))));
+        }
+        i += L;
+    }
+    // h01 = [a0 l0+l1, a1 l0+l1, a0 l2+l3, a1 l2+l3], h23 likewise; lo + hi = [s0, s1, s2, s3].
+    let h01 = _mm256_hadd_pd(a0, a1);
+    let h23 = _mm256_hadd_pd(a2, a3);
+    let lo = _mm256_permute2f128_pd::<0x20>(h01, h23);
+    let hi = _mm256_permute2f128_pd::<0x31>(h01, h23);
+    let mut s = [0.0; 4];
+    // SAFETY: s has four entries.
+    unsafe { _mm256_storeu_pd(s.as_mut_ptr(), _mm256_add_pd(lo, hi)) };
+    for i in full..n {
+        let vi = v[i];
+        s[0] += vi * c0[i];
+        s[1] += vi * c1[i];
+        s[2] += vi * c2[i];
+        s[3] += vi * c3[i];
     }
     s
 }
@@ -325,6 +416,19 @@ pub(super) mod tests {
                 (u - 0.5) * 10f64.powi(((s >> 3) % 5) as i32 - 2)
             })
             .collect()
+    }
+
+    #[test]
+    fn dot4_in_avx2_matches_the_lanes_bit_for_bit() {
+        for n in [0, 1, 3, 4, 5, 7, 8, 13, 26, 40, 41] {
+            let v = data(n, n as u64 + 1);
+            let c: Vec<Vec<f64>> = (0..4).map(|k| data(n + 2, 50 + k)).collect();
+            let lanes = dot4_lanes(&v, &c[0], &c[1], &c[2], &c[3]);
+            for (k, s) in lanes.iter().enumerate() {
+                assert_eq!(*s, dot(&v, &c[k][..n]), "dot4 lane order n={n}");
+            }
+            assert_eq!(dot4(&v, &c[0], &c[1], &c[2], &c[3]), lanes, "dot4 n={n}");
+        }
     }
 
     #[test]
