@@ -584,18 +584,32 @@ fn null_space_upper_body<const LONG: bool>(
         }
         rank += 1;
     }
-    for l in 0..n - rank {
-        // Q e_j = H_0 ... H_{rank-1} e_j for j = rank + l, the reflections applied last-first.
+    // Q e_j = H_0 ... H_{rank-1} e_j for j = rank + l, the reflections applied last-first to every column (for
+    // long columns four at a time, sharing the loads of the reflector; each column sees the same operations).
+    let kn = n - rank;
+    for l in 0..kn {
         let w = &mut v[l * n..l * n + n];
         w.fill(0.0);
         w[rank + l] = 1.0;
-        for k in (0..rank).rev() {
-            let vk = &m[k * n + k..k * n + n];
-            let t = tau[k] * dot(vk, &w[k..]);
-            axpy(-t, vk, &mut w[k..]);
+    }
+    for k in (0..rank).rev() {
+        let vk = &m[k * n + k..k * n + n];
+        let mut l = 0;
+        while LONG && l + 4 <= kn {
+            let ws = |t: usize| &v[(l + t) * n + k..(l + t) * n + n];
+            let d = dot4(vk, ws(0), ws(1), ws(2), ws(3));
+            for (t, dt) in d.iter().enumerate() {
+                axpy(-tau[k] * dt, vk, &mut v[(l + t) * n + k..(l + t) * n + n]);
+            }
+            l += 4;
+        }
+        for l in l..kn {
+            let w = &mut v[l * n + k..l * n + n];
+            let t = tau[k] * dot(vk, w);
+            axpy(-t, vk, w);
         }
     }
-    n - rank
+    kn
 }
 
 /// [`null_space_upper_body`] instantiated for the order n.
