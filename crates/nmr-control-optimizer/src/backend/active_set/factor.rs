@@ -136,6 +136,148 @@ simd_dispatch! {
     pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) => householder_qr_sized
 }
 
+/// Largest n for which [`gram_cholesky`] stands in for the QR.
+pub const GRAM_MAX_N: usize = 8;
+
+/// R, g and ||d||^2 of the m x (n + 1) column-major [C | d] (leading dimension m; n <= [`GRAM_MAX_N`] <= m) from
+/// the Cholesky factor of its Gram matrix: [C d]^T [C d] = [R g; 0 rho]^T [R g; 0 rho] gives R^T R = C^T C and
+/// R^T g = C^T d, the R (up to the signs of its rows) and g of a QR of [C | d]. Returns ||d||^2; None when a pivot
+/// is not positive or when the bound below on kappa(R) exceeds `max_cond` (r, n x n with leading dimension n and
+/// zeros below the diagonal, and g are then scratch).
+///
+/// Why by hand, and why not always: for an arm's 13 x 7 C the Gram matrix is twelve blocks of four dot products
+/// of whole columns and its factor about 140 multiply-adds on a small array, about as many instructions as the
+/// Householder sweeps but with a much shorter chain of dependent operations (the QR waits on a norm, a root and
+/// a division per column before it can touch the next), so it runs faster. The price is accuracy: the Gram
+/// matrix is C^T C rounded, so R carries relative errors near eps kappa(C)^2 where a QR has eps kappa(C). At
+/// kappa(C) = 1e3 that is 2.2e-10, the hard set's own tolerance for that kappa (1000 eps kappa); the arms of the
+/// development set have kappa(C) = 9..131. Anything worse conditioned, rank-deficient or larger goes to the QR.
+///
+/// The bound is the comparison matrix's: with M(R)_ii = |R_ii| and M(R)_ij = -|R_ij|, |R^{-1}| <= M(R)^{-1}
+/// entry by entry, so kappa_inf(R) <= ||R||_inf ||M(R)^{-1} e||_inf, one back substitution. It is not a bound
+/// on kappa_2 (that can be up to n times kappa_inf), but on the development set it lies above kappa_2 on every
+/// problem (robot family: bounds 38..514 for kappa_2 9..131; kappa_2 = 6e4 gives 1e5).
+#[inline(always)]
+fn gram_cholesky_body(
+    c: &[f64],
+    m: usize,
+    n: usize,
+    max_cond: f64,
+    r: &mut [f64],
+    g: &mut [f64],
+) -> Option<f64> {
+    // One instance per order: with n a constant the short loops of the factor unroll into straight code.
+    match n {
+        1 => gram_cholesky_n::<1>(c, m, max_cond, r, g),
+        2 => gram_cholesky_n::<2>(c, m, max_cond, r, g),
+        3 => gram_cholesky_n::<3>(c, m, max_cond, r, g),
+        4 => gram_cholesky_n::<4>(c, m, max_cond, r, g),
+        5 => gram_cholesky_n::<5>(c, m, max_cond, r, g),
+        6 => gram_cholesky_n::<6>(c, m, max_cond, r, g),
+        7 => gram_cholesky_n::<7>(c, m, max_cond, r, g),
+        8 => gram_cholesky_n::<8>(c, m, max_cond, r, g),
+        _ => None,
+    }
+}
+
+/// [`gram_cholesky_body`] for n = N.
+#[inline(always)]
+fn gram_cholesky_n<const N: usize>(
+    c: &[f64],
+    m: usize,
+    max_cond: f64,
+    r: &mut [f64],
+    g: &mut [f64],
+) -> Option<f64> {
+    const S: usize = GRAM_MAX_N + 1;
+    let n = N;
+    if m < n || m < 1 {
+        return None;
+    }
+    let c = &c[..m * (n + 1)];
+    let col = |j: usize| &c[j * m..j * m + m];
+    // a[j][i] = entry (i, j) of the Gram matrix of [C | d] for i <= j <= n (column n is d's), by blocks of four
+    // (a block may reach below the diagonal; those entries are never read), and ||d||^2.
+    let mut a = [[0.0f64; S]; S];
+    for j in 0..=n {
+        let cj = col(j);
+        let mut k = 0;
+        while k <= j {
+            if k + 4 <= n + 1 {
+                let s = dot4(cj, col(k), col(k + 1), col(k + 2), col(k + 3));
+                a[j][k..k + 4].copy_from_slice(&s);
+            } else {
+                for i in k..=j {
+                    a[j][i] = dot(cj, col(i));
+                }
+            }
+            k += 4;
+        }
+    }
+    let dd = a[n][n];
+    // Cholesky, right-looking: step k takes pivot D = G_kk (as updated so far), row k of R is G_kj / sqrt(D),
+    // and the trailing entries lose G_ki G_kj / D. The update uses 1 / D, not the row of R, so the chain from one
+    // pivot to the next is a division and three operations; the root and the row's scaling run beside it.
+    // Column n (C^T d) comes out as g, and a[n][n] as ||d||^2 - ||g||^2.
+    let mut inv = [0.0f64; S];
+    for k in 0..n {
+        let d = a[k][k];
+        // (A NaN is refused too: non-finite data goes to the QR, whose factors carry it to the check.)
+        if d.is_nan() || d <= 0.0 {
+            return None;
+        }
+        let t = 1.0 / d;
+        for j in k + 1..=n {
+            let gkj = a[j][k] * t;
+            for i in k + 1..=j {
+                a[j][i] -= a[i][k] * gkj;
+            }
+        }
+        let rk = d.sqrt();
+        let ik = 1.0 / rk;
+        a[k][k] = rk;
+        inv[k] = ik;
+        for j in k + 1..=n {
+            a[j][k] *= ik;
+        }
+    }
+    // M(R) y = e by back substitution (all terms positive), and ||R||_inf.
+    let mut y = [0.0f64; S];
+    let (mut ymax, mut rmax) = (0.0f64, 0.0f64);
+    for i in (0..n).rev() {
+        let (mut s, mut row) = (1.0, a[i][i]);
+        for j in i + 1..n {
+            let rij = a[j][i].abs();
+            s += rij * y[j];
+            row += rij;
+        }
+        y[i] = s * inv[i];
+        // (Plain comparisons: both are positive and finite here, f64::max's NaN rules are not needed.)
+        if y[i] > ymax {
+            ymax = y[i];
+        }
+        if row > rmax {
+            rmax = row;
+        }
+    }
+    let bound = rmax * ymax;
+    if bound.is_nan() || bound > max_cond {
+        return None;
+    }
+    for j in 0..n {
+        let out = &mut r[j * n..j * n + n];
+        out[..=j].copy_from_slice(&a[j][..=j]);
+        out[j + 1..].fill(0.0);
+    }
+    g[..n].copy_from_slice(&a[n][..n]);
+    Some(dd)
+}
+
+simd_dispatch! {
+    /// [`gram_cholesky_body`], compiled for the baseline and for AVX2.
+    pub fn gram_cholesky(c: &[f64], m: usize, n: usize, max_cond: f64, r: &mut [f64], g: &mut [f64]) -> Option<f64> => gram_cholesky_body
+}
+
 /// The zero pattern of the rows of a column-major m x n matrix: for each row its first and last non-zero column
 /// (both n for an all-zero row). One pass down the columns with selects instead of branches, so it vectorises.
 #[inline(always)]
@@ -757,6 +899,11 @@ mod tests {
                 householder_qr(&mut h1, m, n + 1, n);
                 householder_qr_sized(&mut h2, m, n + 1, n);
                 assert_eq!(h1, h2, "householder m={m} n={n}");
+                let (mut r1, mut r2) = (vec![0.0; n * n], vec![0.0; n * n]);
+                let (mut q1, mut q2) = (vec![0.0; n], vec![0.0; n]);
+                let a1 = gram_cholesky(&c, m, n, 1e12, &mut r1, &mut q1);
+                let a2 = gram_cholesky_body(&c, m, n, 1e12, &mut r2, &mut q2);
+                assert_eq!((a1, &r1, &q1), (a2, &r2, &q2), "gram m={m} n={n}");
                 let (mut f1, mut l1, mut f2, mut l2) =
                     (vec![0; m], vec![0; m], vec![0; m], vec![0; m]);
                 row_supports(&c, m, n, &mut f1, &mut l1);
@@ -863,6 +1010,84 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The Gram path's R and g against the Householder QR's (rows up to sign), its ||d||^2, and its refusals:
+    /// a badly conditioned, a rank-deficient and a non-finite C go to the QR.
+    #[test]
+    fn gram_cholesky_matches_the_qr_and_refuses_what_it_cannot_do_well() {
+        for (m, n, seed) in [
+            (13, 7, 1),
+            (10, 7, 2),
+            (8, 8, 3),
+            (9, 4, 4),
+            (1, 1, 5),
+            (30, 6, 6),
+        ] {
+            let cd = data(m * (n + 1), seed);
+            let (mut r, mut g) = (vec![f64::NAN; n * n], vec![f64::NAN; n]);
+            let dd = gram_cholesky(&cd, m, n, 1e6, &mut r, &mut g).expect("well conditioned");
+            let d2: f64 = cd[n * m..].iter().map(|v| v * v).sum();
+            assert!((dd - d2).abs() <= 1e-14 * d2, "||d||^2");
+            let mut hq = cd.clone();
+            householder_qr(&mut hq, m, n + 1, n);
+            for i in 0..n {
+                let sign = hq[i * m + i].signum() * r[i * n + i].signum();
+                assert!(r[i * n + i] > 0.0, "positive pivot");
+                for j in 0..n {
+                    let want = if i <= j { sign * hq[j * m + i] } else { 0.0 };
+                    let got = r[j * n + i];
+                    assert!(
+                        (got - want).abs() <= 1e-11 * (1.0 + want.abs()),
+                        "R ({i},{j}) m={m} n={n}"
+                    );
+                }
+                let gw = sign * hq[n * m + i];
+                assert!((g[i] - gw).abs() <= 1e-11 * (1.0 + gw.abs()), "g {i}");
+            }
+        }
+        // kappa(C) = 1e4: refused at a bound of 1e3, taken at 1e6.
+        let (m, n) = (9, 3);
+        let mut cd = data(m * (n + 1), 9);
+        for i in 0..m {
+            cd[2 * m + i] = cd[i] + 1e-4 * cd[2 * m + i];
+        }
+        let (mut r, mut g) = (vec![0.0; n * n], vec![0.0; n]);
+        assert!(
+            gram_cholesky(&cd, m, n, 1e3, &mut r, &mut g).is_none(),
+            "ill-conditioned"
+        );
+        assert!(
+            gram_cholesky(&cd, m, n, 1e9, &mut r, &mut g).is_some(),
+            "within a loose bound"
+        );
+        // A repeated column (rank deficient), a NaN, too few rows, too many columns.
+        let mut dup = data(m * (n + 1), 10);
+        let (c0, rest) = dup.split_at_mut(m);
+        rest[m..2 * m].copy_from_slice(c0);
+        assert!(
+            gram_cholesky(&dup, m, n, 1e3, &mut r, &mut g).is_none(),
+            "rank deficient"
+        );
+        let mut nan = data(m * (n + 1), 11);
+        nan[m + 2] = f64::NAN;
+        assert!(
+            gram_cholesky(&nan, m, n, 1e3, &mut r, &mut g).is_none(),
+            "NaN"
+        );
+        let wide = data(2 * 4, 12);
+        let (mut r3, mut g3) = (vec![0.0; 9], vec![0.0; 3]);
+        assert!(
+            gram_cholesky(&wide, 2, 3, 1e3, &mut r3, &mut g3).is_none(),
+            "m < n"
+        );
+        let big = GRAM_MAX_N + 1;
+        let tall = data(2 * big * (big + 1), 13);
+        let (mut rb, mut gb) = (vec![0.0; big * big], vec![0.0; big]);
+        assert!(
+            gram_cholesky(&tall, 2 * big, big, 1e3, &mut rb, &mut gb).is_none(),
+            "n > GRAM_MAX_N"
+        );
     }
 
     /// R^T R, R^T g and ||g||^2 + rss from either QR must equal C^T C, C^T d and ||d||^2.

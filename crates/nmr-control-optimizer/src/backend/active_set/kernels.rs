@@ -159,7 +159,7 @@ pub fn dot4_lanes(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> 
 unsafe fn dot4_avx2(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> [f64; 4] {
     use std::arch::x86_64::{
         _mm256_add_pd, _mm256_hadd_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_permute2f128_pd,
-        _mm256_setzero_pd, _mm256_storeu_pd,
+        _mm256_set_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd,
     };
     let n = v.len();
     let (c0, c1, c2, c3) = (&c0[..n], &c1[..n], &c2[..n], &c3[..n]);
@@ -187,16 +187,16 @@ unsafe fn dot4_avx2(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -
     let h23 = _mm256_hadd_pd(a2, a3);
     let lo = _mm256_permute2f128_pd::<0x20>(h01, h23);
     let hi = _mm256_permute2f128_pd::<0x31>(h01, h23);
+    // The remainder, still one vector of the four sums (entry i of each column gathered into one register):
+    // storing the sums and adding to them one by one would stall on reloading parts of the vector store.
+    let mut sums = _mm256_add_pd(lo, hi);
+    for i in full..n {
+        let ci = _mm256_set_pd(c3[i], c2[i], c1[i], c0[i]);
+        sums = _mm256_add_pd(sums, _mm256_mul_pd(_mm256_set1_pd(v[i]), ci));
+    }
     let mut s = [0.0; 4];
     // SAFETY: s has four entries.
-    unsafe { _mm256_storeu_pd(s.as_mut_ptr(), _mm256_add_pd(lo, hi)) };
-    for i in full..n {
-        let vi = v[i];
-        s[0] += vi * c0[i];
-        s[1] += vi * c1[i];
-        s[2] += vi * c2[i];
-        s[3] += vi * c3[i];
-    }
+    unsafe { _mm256_storeu_pd(s.as_mut_ptr(), sums) };
     s
 }
 

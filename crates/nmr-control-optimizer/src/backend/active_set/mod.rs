@@ -55,8 +55,9 @@ use crate::columns::{copy_col, copy_mat};
 use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
 
 use factor::{
-    add_rows, add_tikhonov, givens_qr, householder_qr, null_space_upper, qr_costs, reciprocals,
-    rotate_columns, row_supports, solve_upper, solve_upper_transpose, solve_upper_transpose_from,
+    add_rows, add_tikhonov, givens_qr, gram_cholesky, householder_qr, null_space_upper, qr_costs,
+    reciprocals, rotate_columns, row_supports, solve_upper, solve_upper_transpose,
+    solve_upper_transpose_from,
 };
 use kernels::{axpy, dot, gemv_acc, gemv_t, givens, norm2, orthogonalize};
 
@@ -72,6 +73,9 @@ const STEPS_WITHOUT_REFRESH: usize = 4;
 /// A constraint the minimum-norm projection breaks joins its basis once its null-space coordinates exceed this
 /// many times its norm (rounding level: the projection moved x along them, so they matter at that length).
 const BROKEN_COORDS: f64 = 1e3 * f64::EPSILON;
+/// The Gram matrix's Cholesky factor stands in for the QR of C when its bound on kappa_inf(R) is at most this
+/// (`gram_cholesky`).
+const GRAM_MAX_COND: f64 = 1e3;
 /// Proximal passes stop when ||R (z_{k+1} - z_k)|| is below this times the scale of R z and g.
 const PASS_TOL: f64 = 1e-13;
 
@@ -90,7 +94,7 @@ pub struct ActiveSetSolver {
     ma: usize,
     me: usize,
     mc: usize,
-    /// [C | d] then its QR, mc x (n+1) column-major.
+    /// [C | d] then its QR (still [C | d] after the Gram path), mc x (n+1) column-major.
     qr: Vec<f64>,
     /// R of C (n x n, column-major), and its largest diagonal entry.
     r: Vec<f64>,
@@ -103,6 +107,10 @@ pub struct ActiveSetSolver {
     vnull: Vec<f64>,
     k_null: usize,
     wb: Vec<f64>,
+    /// Whether R and g came from the Cholesky factor of [C | d]'s Gram matrix (`gram_cholesky`; qr then still
+    /// holds [C | d]) rather than from a QR, and the objective's residual C x - d (mc) on that path.
+    gram: bool,
+    cres: Vec<f64>,
     /// The squared residual of the objective that no z reduces (||d||^2 - ||g||^2).
     rss: f64,
     /// Whether this solve's first pricing scan has checked A x - b for non-finite entries, and found one.
@@ -675,6 +683,7 @@ impl ActiveSetSolver {
         copy_col(&mut self.qr[mc * n..mc * (n + 1)], p.d);
         grow(&mut self.r, n * n);
         grow(&mut self.g, n);
+        grow(&mut self.cres, mc);
         self.factor_objective();
         // The scale of R is its largest column norm (= C's largest column norm), not its largest diagonal
         // entry: without pivoting a diagonal can be tiny while its row is not (C = [1e-4, 0.6] gives
@@ -786,14 +795,22 @@ impl ActiveSetSolver {
         (rank_def, eps)
     }
 
-    /// R, g and the irreducible residual rss of [C | d] (in qr): by rotations row by row when the zeros of C make
-    /// that cheaper, by Householder reflections otherwise.
+    /// R, g and the irreducible residual rss of [C | d] (in qr): from the Cholesky factor of its Gram matrix for
+    /// a small, well-conditioned C (`gram_cholesky`); else by rotations row by row when the zeros of C make that
+    /// cheaper, by Householder reflections otherwise.
     fn factor_objective(&mut self) {
         let (n, mc) = (self.n, self.mc);
         if self.row_first.len() < mc {
             self.row_first.resize(mc, 0);
             self.row_last.resize(mc, 0);
             self.placed.resize(mc, false);
+        }
+        self.gram = false;
+        if let Some(dd) = gram_cholesky(&self.qr, mc, n, GRAM_MAX_COND, &mut self.r, &mut self.g) {
+            self.gram = true;
+            // (Cancels when the fit is close; objective_at_x does not use it on this path.)
+            self.rss = (dd - dot(&self.g[..n], &self.g[..n])).max(0.0);
+            return;
         }
         row_supports(&self.qr, mc, n, &mut self.row_first, &mut self.row_last);
         let (hh, rot) = qr_costs(mc, n, &self.row_first[..mc], &self.row_last[..mc]);
@@ -1340,6 +1357,17 @@ impl ActiveSetSolver {
     /// squares, so no cancellation, and n^2/2 operations instead of mc n).
     fn objective_at_x(&mut self) -> f64 {
         let n = self.n;
+        if self.gram {
+            // ||C x - d||^2 from C itself (kept in qr): ||R x - g||^2 + rss would cancel in rss.
+            let mc = self.mc;
+            let res = &mut self.cres[..mc];
+            res.copy_from_slice(&self.qr[n * mc..n * mc + mc]);
+            for v in res.iter_mut() {
+                *v = -*v;
+            }
+            gemv_acc(&self.qr, mc, n, 1.0, &self.x[..n], res);
+            return dot(res, res);
+        }
         let k = self.mc.min(n);
         let res = &mut self.zv[..k];
         for (r, g) in res.iter_mut().zip(&self.g[..k]) {
