@@ -137,7 +137,7 @@ simd_dispatch! {
 }
 
 /// Largest n for which [`gram_cholesky`] stands in for the QR.
-pub const GRAM_MAX_N: usize = 8;
+pub const GRAM_MAX_N: usize = 7;
 
 /// R, g and ||d||^2 of the m x (n + 1) column-major [C | d] (leading dimension m; n <= [`GRAM_MAX_N`] <= m) from
 /// the Cholesky factor of its Gram matrix: [C d]^T [C d] = [R g; 0 rho]^T [R g; 0 rho] gives R^T R = C^T C and
@@ -175,7 +175,6 @@ fn gram_cholesky_body(
         5 => gram_cholesky_n::<5>(c, m, max_cond, r, g),
         6 => gram_cholesky_n::<6>(c, m, max_cond, r, g),
         7 => gram_cholesky_n::<7>(c, m, max_cond, r, g),
-        8 => gram_cholesky_n::<8>(c, m, max_cond, r, g),
         _ => None,
     }
 }
@@ -194,10 +193,11 @@ fn gram_cholesky_n<const N: usize>(
     if m < n || m < 1 {
         return None;
     }
+    let (r, g) = (&mut r[..n * n], &mut g[..n]);
     let c = &c[..m * (n + 1)];
     let col = |j: usize| &c[j * m..j * m + m];
-    // a[j][i] = entry (i, j) of the Gram matrix of [C | d] for i <= j <= n (column n is d's), by blocks of four
-    // (a block may reach below the diagonal; those entries are never read), and ||d||^2.
+    // a[j] = column j of the Gram matrix of [C | d] (column n is d's), whole: the upper part by blocks of four dot
+    // products (a column against four others, loaded once), the rest mirrored. Rows past n stay zero.
     let mut a = [[0.0f64; S]; S];
     for j in 0..=n {
         let cj = col(j);
@@ -207,18 +207,24 @@ fn gram_cholesky_n<const N: usize>(
                 let s = dot4(cj, col(k), col(k + 1), col(k + 2), col(k + 3));
                 a[j][k..k + 4].copy_from_slice(&s);
             } else {
-                for i in k..=j {
+                for i in k..=n {
                     a[j][i] = dot(cj, col(i));
                 }
             }
             k += 4;
         }
     }
+    for j in 0..=n {
+        for i in j + 1..=n {
+            a[j][i] = a[i][j];
+        }
+    }
     let dd = a[n][n];
-    // Cholesky, right-looking: step k takes pivot D = G_kk (as updated so far), row k of R is G_kj / sqrt(D),
-    // and the trailing entries lose G_ki G_kj / D. The update uses 1 / D, not the row of R, so the chain from one
-    // pivot to the next is a division and three operations; the root and the row's scaling run beside it.
-    // Column n (C^T d) comes out as g, and a[n][n] as ||d||^2 - ||g||^2.
+    // Cholesky, right-looking: step k takes pivot D = G_kk (as updated so far), row k of R is G_kj / sqrt(D), and
+    // every later column loses G_kj / D times column k, a whole-column update of S entries (its rows up to k
+    // are spoiled, but R's row k has been written out by then). The chain from one pivot to the next is a
+    // division and three operations; the root and the row's scaling run beside it. Column n gives g.
+    r.fill(0.0);
     let mut inv = [0.0f64; S];
     for k in 0..n {
         let d = a[k][k];
@@ -227,27 +233,29 @@ fn gram_cholesky_n<const N: usize>(
             return None;
         }
         let t = 1.0 / d;
+        let ck = a[k];
         for j in k + 1..=n {
-            let gkj = a[j][k] * t;
-            for i in k + 1..=j {
-                a[j][i] -= a[i][k] * gkj;
+            let f = ck[j] * t;
+            for (x, y) in a[j].iter_mut().zip(&ck) {
+                *x -= f * y;
             }
         }
         let rk = d.sqrt();
         let ik = 1.0 / rk;
-        a[k][k] = rk;
         inv[k] = ik;
-        for j in k + 1..=n {
-            a[j][k] *= ik;
+        r[k * n + k] = rk;
+        for j in k + 1..n {
+            r[j * n + k] = ck[j] * ik;
         }
+        g[k] = ck[n] * ik;
     }
     // M(R) y = e by back substitution (all terms positive), and ||R||_inf.
     let mut y = [0.0f64; S];
     let (mut ymax, mut rmax) = (0.0f64, 0.0f64);
     for i in (0..n).rev() {
-        let (mut s, mut row) = (1.0, a[i][i]);
+        let (mut s, mut row) = (1.0, r[i * n + i]);
         for j in i + 1..n {
-            let rij = a[j][i].abs();
+            let rij = r[j * n + i].abs();
             s += rij * y[j];
             row += rij;
         }
@@ -264,12 +272,6 @@ fn gram_cholesky_n<const N: usize>(
     if bound.is_nan() || bound > max_cond {
         return None;
     }
-    for j in 0..n {
-        let out = &mut r[j * n..j * n + n];
-        out[..=j].copy_from_slice(&a[j][..=j]);
-        out[j + 1..].fill(0.0);
-    }
-    g[..n].copy_from_slice(&a[n][..n]);
     Some(dd)
 }
 
@@ -1019,7 +1021,7 @@ mod tests {
         for (m, n, seed) in [
             (13, 7, 1),
             (10, 7, 2),
-            (8, 8, 3),
+            (7, 7, 3),
             (9, 4, 4),
             (1, 1, 5),
             (30, 6, 6),
