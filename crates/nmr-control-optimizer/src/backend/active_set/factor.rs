@@ -2,8 +2,8 @@
 //! rotations that keep the active set's factors up to date.
 
 use super::kernels::{
-    LONG_COLUMNS, axpy, dot, dot2, dot4, dot4_sized, gemv_acc_body, givens, norm2, rotate,
-    simd_dispatch,
+    LONG_COLUMNS, axpy, dot, dot2, dot4, dot4_sized, gemv_acc_body, givens, gram_upper, norm2,
+    rotate, simd_dispatch,
 };
 
 /// In-place Householder QR of the m x ncols column-major matrix `w` (leading dimension m). Reflections are
@@ -194,26 +194,10 @@ fn gram_cholesky_n<const N: usize>(
         return None;
     }
     let (r, g) = (&mut r[..n * n], &mut g[..n]);
-    let c = &c[..m * (n + 1)];
-    let col = |j: usize| &c[j * m..j * m + m];
-    // a[j] = column j of the Gram matrix of [C | d] (column n is d's), whole: the upper part by blocks of four dot
-    // products (a column against four others, loaded once), the rest mirrored. Rows past n stay zero.
+    // a[j] = column j of the Gram matrix of [C | d] (column n is d's), whole: the upper part by `gram_upper`, the
+    // rest mirrored. Rows past n stay zero.
     let mut a = [[0.0f64; S]; S];
-    for j in 0..=n {
-        let cj = col(j);
-        let mut k = 0;
-        while k <= j {
-            if k + 4 <= n + 1 {
-                let s = dot4(cj, col(k), col(k + 1), col(k + 2), col(k + 3));
-                a[j][k..k + 4].copy_from_slice(&s);
-            } else {
-                for i in k..=n {
-                    a[j][i] = dot(cj, col(i));
-                }
-            }
-            k += 4;
-        }
-    }
+    gram_upper(&c[..m * (n + 1)], m, n + 1, &mut a);
     for j in 0..=n {
         for i in j + 1..=n {
             a[j][i] = a[i][j];
