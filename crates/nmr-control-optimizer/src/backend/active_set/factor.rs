@@ -2,7 +2,7 @@
 //! rotations that keep the active set's factors up to date.
 
 use super::kernels::{
-    LONG_COLUMNS, axpy, dot, dot2, dot4, dot4_sized, gemv_acc_body, givens, gram_upper, norm2,
+    LONG_COLUMNS, axpy, dot, dot2, dot4, dot4_sized, gemv_acc_body, givens, gram_rows, norm2,
     rotate, simd_dispatch,
 };
 
@@ -168,20 +168,20 @@ fn gram_cholesky_body(
 ) -> Option<f64> {
     // One instance per order: with n a constant the short loops of the factor unroll into straight code.
     match n {
-        1 => gram_cholesky_n::<1>(c, m, max_cond, r, g),
-        2 => gram_cholesky_n::<2>(c, m, max_cond, r, g),
-        3 => gram_cholesky_n::<3>(c, m, max_cond, r, g),
-        4 => gram_cholesky_n::<4>(c, m, max_cond, r, g),
-        5 => gram_cholesky_n::<5>(c, m, max_cond, r, g),
-        6 => gram_cholesky_n::<6>(c, m, max_cond, r, g),
-        7 => gram_cholesky_n::<7>(c, m, max_cond, r, g),
+        1 => gram_cholesky_n::<2>(c, m, max_cond, r, g),
+        2 => gram_cholesky_n::<3>(c, m, max_cond, r, g),
+        3 => gram_cholesky_n::<4>(c, m, max_cond, r, g),
+        4 => gram_cholesky_n::<5>(c, m, max_cond, r, g),
+        5 => gram_cholesky_n::<6>(c, m, max_cond, r, g),
+        6 => gram_cholesky_n::<7>(c, m, max_cond, r, g),
+        7 => gram_cholesky_n::<8>(c, m, max_cond, r, g),
         _ => None,
     }
 }
 
-/// [`gram_cholesky_body`] for n = N.
+/// [`gram_cholesky_body`] for NC = n + 1 columns of [C | d].
 #[inline(always)]
-fn gram_cholesky_n<const N: usize>(
+fn gram_cholesky_n<const NC: usize>(
     c: &[f64],
     m: usize,
     max_cond: f64,
@@ -189,15 +189,15 @@ fn gram_cholesky_n<const N: usize>(
     g: &mut [f64],
 ) -> Option<f64> {
     const S: usize = GRAM_MAX_N + 1;
-    let n = N;
+    let n = NC - 1;
     if m < n || m < 1 {
         return None;
     }
     let (r, g) = (&mut r[..n * n], &mut g[..n]);
-    // a[j] = column j of the Gram matrix of [C | d] (column n is d's), whole: the upper part by `gram_upper`, the
+    // a[j] = column j of the Gram matrix of [C | d] (column n is d's), whole: the upper part by `gram_rows`, the
     // rest mirrored. Rows past n stay zero.
     let mut a = [[0.0f64; S]; S];
-    gram_upper(&c[..m * (n + 1)], m, n + 1, &mut a);
+    gram_rows::<NC>(&c[..m * (n + 1)], m, &mut a);
     for j in 0..=n {
         for i in j + 1..=n {
             a[j][i] = a[i][j];

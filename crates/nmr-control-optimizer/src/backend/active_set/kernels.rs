@@ -200,103 +200,87 @@ unsafe fn dot4_avx2(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -
     s
 }
 
-/// The Gram matrix of the first `ncols` (<= 8) columns of the column-major m-row `c`, in blocks of four:
-/// a[j][k] = c_k . c_j for every k of each block of four that starts at or before j (so the upper triangle and a
-/// little below it). Each sum is in four lanes, entry i in lane i mod 4 with the last partial block of rows as if
-/// padded with zeros, and the lanes added as [`lane_sum`] does; on a CPU with AVX2 by [`gram_upper_avx2`] (the
-/// same bits), one call for the whole matrix instead of a [`dot4`] per block.
+/// The Gram matrix of the NC (<= 8) columns of the column-major m-row `c`: a[j][k] = c_k . c_j for k < 4, and
+/// for every k < NC when j >= 4 (so the upper triangle and some of the lower). Each sum runs over the rows in
+/// order, c_j[i] c_k[i] added to it row by row; on a CPU with AVX2 by [`gram_rows_avx2`] (the same bits).
 #[inline(always)]
-pub fn gram_upper(c: &[f64], m: usize, ncols: usize, a: &mut [[f64; 8]; 8]) {
+pub fn gram_rows<const NC: usize>(c: &[f64], m: usize, a: &mut [[f64; 8]; 8]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU was just checked to support AVX2, the only feature `gram_upper_avx2` enables.
-        unsafe { gram_upper_avx2(c, m, ncols, a) };
+        // SAFETY: the CPU was just checked to support AVX2, the only feature `gram_rows_avx2` enables.
+        unsafe { gram_rows_avx2::<NC>(c, m, a) };
         return;
     }
-    gram_upper_lanes(c, m, ncols, a);
+    gram_rows_plain::<NC>(c, m, a);
 }
 
-/// [`gram_upper`] in portable code.
+/// [`gram_rows`] in portable code.
 #[inline(always)]
-pub fn gram_upper_lanes(c: &[f64], m: usize, ncols: usize, a: &mut [[f64; 8]; 8]) {
-    let ncols = ncols.min(8);
+pub fn gram_rows_plain<const NC: usize>(c: &[f64], m: usize, a: &mut [[f64; 8]; 8]) {
+    let nc = NC.min(8);
     let col = |j: usize| &c[j * m..j * m + m];
-    for j in 0..ncols {
-        let mut k0 = 0;
-        while k0 <= j {
-            for k in k0..(k0 + L).min(ncols) {
-                let mut acc = [0.0; L];
-                for (i, (x, y)) in col(k).iter().zip(col(j)).enumerate() {
-                    acc[i % L] += x * y;
-                }
-                a[j][k] = lane_sum(&acc);
+    for j in 0..nc {
+        let top = if j >= 4 { nc } else { nc.min(4) };
+        for k in 0..top {
+            let mut s = 0.0;
+            for (x, y) in col(j).iter().zip(col(k)) {
+                s += x * y;
             }
-            k0 += L;
+            a[j][k] = s;
         }
     }
 }
 
-/// [`gram_upper_lanes`] in AVX2 instructions: four 256-bit accumulators per block, the rows past the last whole
-/// block of four read by masked loads (zeros in the other lanes, which leave a lane unchanged: a lane starts at
-/// +0 and so is never -0), the same horizontal adds as [`dot4_avx2`].
+/// [`gram_rows_plain`] in AVX2 instructions, by outer products of the rows: the Gram matrix's columns 0..NC in
+/// rows 0..3 and its columns 4..NC in rows 4..7 are twelve 256-bit accumulators at most, and each row of C adds
+/// its entry j (broadcast) times its entries 0..3 and 4..7 to column j. No horizontal sums, and no reduction
+/// left at the end: the C of a control tableau has few rows (m = 7..20), so a reduction per dot product would
+/// cost as much as the products.
 ///
 /// # Safety
 /// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn gram_upper_avx2(c: &[f64], m: usize, ncols: usize, a: &mut [[f64; 8]; 8]) {
+unsafe fn gram_rows_avx2<const NC: usize>(c: &[f64], m: usize, a: &mut [[f64; 8]; 8]) {
     use std::arch::x86_64::{
-        __m256d, _mm256_add_pd, _mm256_hadd_pd, _mm256_loadu_pd, _mm256_maskload_pd, _mm256_mul_pd,
-        _mm256_permute2f128_pd, _mm256_setr_epi64x, _mm256_setzero_pd, _mm256_storeu_pd,
+        __m256d, _mm256_add_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setr_pd, _mm256_setzero_pd,
+        _mm256_storeu_pd,
     };
-    let ncols = ncols.min(8);
-    let c = &c[..m * ncols];
-    let (full, rem) = (m - m % L, m % L);
-    let on = |l: usize| if rem > l { -1i64 } else { 0 };
-    let mask = _mm256_setr_epi64x(on(0), on(1), on(2), 0);
+    let nc = NC.min(8);
+    let c = &c[..m * nc];
     let p = c.as_ptr();
-    for j in 0..ncols {
-        let mut k0 = 0;
-        while k0 <= j {
-            // A column past the last stands in as column j: its sum is computed and not stored.
-            let k_or_j = |t: usize| if k0 + t < ncols { k0 + t } else { j };
-            // SAFETY: every column index is below ncols, so each of its m entries lies inside c; rows from full
-            // on are read only through the mask, which covers exactly the rem rows that remain.
-            let s = unsafe {
-                let cj = p.add(j * m);
-                let pk = [k_or_j(0), k_or_j(1), k_or_j(2), k_or_j(3)].map(|k| p.add(k * m));
-                let mut acc: [__m256d; 4] = [_mm256_setzero_pd(); 4];
-                let mut i = 0;
-                while i < full {
-                    let v = _mm256_loadu_pd(cj.add(i));
-                    for t in 0..4 {
-                        acc[t] =
-                            _mm256_add_pd(acc[t], _mm256_mul_pd(v, _mm256_loadu_pd(pk[t].add(i))));
-                    }
-                    i += L;
-                }
-                if rem > 0 {
-                    let v = _mm256_maskload_pd(cj.add(full), mask);
-                    for t in 0..4 {
-                        let w = _mm256_maskload_pd(pk[t].add(full), mask);
-                        acc[t] = _mm256_add_pd(acc[t], _mm256_mul_pd(v, w));
-                    }
-                }
-                let h01 = _mm256_hadd_pd(acc[0], acc[1]);
-                let h23 = _mm256_hadd_pd(acc[2], acc[3]);
-                let lo = _mm256_permute2f128_pd::<0x20>(h01, h23);
-                let hi = _mm256_permute2f128_pd::<0x31>(h01, h23);
-                let mut s = [0.0; 4];
-                _mm256_storeu_pd(s.as_mut_ptr(), _mm256_add_pd(lo, hi));
-                s
-            };
-            for (t, v) in s.iter().enumerate() {
-                if k0 + t < ncols {
-                    a[j][k0 + t] = *v;
-                }
+    // SAFETY (for x): k < nc and i < m, so k m + i < m nc = c.len().
+    let x = |k: usize, i: usize| {
+        if k < nc {
+            unsafe { *p.add(k * m + i) }
+        } else {
+            0.0
+        }
+    };
+    let mut lo: [__m256d; 8] = [_mm256_setzero_pd(); 8];
+    let mut hi: [__m256d; 4] = [_mm256_setzero_pd(); 4];
+    for i in 0..m {
+        let xlo = _mm256_setr_pd(x(0, i), x(1, i), x(2, i), x(3, i));
+        let xhi = _mm256_setr_pd(x(4, i), x(5, i), x(6, i), x(7, i));
+        for j in 0..nc {
+            let b = _mm256_set1_pd(x(j, i));
+            lo[j] = _mm256_add_pd(lo[j], _mm256_mul_pd(b, xlo));
+            if j >= 4 {
+                hi[j - 4] = _mm256_add_pd(hi[j - 4], _mm256_mul_pd(b, xhi));
             }
-            k0 += L;
+        }
+    }
+    for j in 0..nc {
+        let mut v = [0.0; 4];
+        // SAFETY: v has four entries.
+        unsafe { _mm256_storeu_pd(v.as_mut_ptr(), lo[j]) };
+        let top = nc.min(4);
+        a[j][..top].copy_from_slice(&v[..top]);
+        if j >= 4 {
+            // SAFETY: as above.
+            unsafe { _mm256_storeu_pd(v.as_mut_ptr(), hi[j - 4]) };
+            a[j][4..nc].copy_from_slice(&v[..nc - 4]);
         }
     }
 }
@@ -533,28 +517,33 @@ pub(super) mod tests {
     }
 
     #[test]
-    fn gram_upper_in_avx2_matches_the_lanes_bit_for_bit() {
-        for m in [1, 3, 4, 5, 7, 8, 13, 16, 19] {
-            for ncols in [1, 2, 4, 5, 8] {
-                let c = data(m * ncols, (m * 10 + ncols) as u64);
-                let (mut a1, mut a2) = ([[f64::NAN; 8]; 8], [[f64::NAN; 8]; 8]);
-                gram_upper(&c, m, ncols, &mut a1);
-                gram_upper_lanes(&c, m, ncols, &mut a2);
-                for j in 0..ncols {
-                    for k in 0..=j {
-                        assert_eq!(
-                            a1[j][k].to_bits(),
-                            a2[j][k].to_bits(),
-                            "m={m} ncols={ncols} ({k},{j})"
-                        );
-                        let plain: f64 = (0..m).map(|i| c[k * m + i] * c[j * m + i]).sum();
-                        assert!(
-                            (a1[j][k] - plain).abs() <= 1e-13 * (1.0 + plain.abs()),
-                            "value"
-                        );
-                    }
+    fn gram_rows_in_avx2_matches_the_plain_sums_bit_for_bit() {
+        fn check<const NC: usize>(m: usize) {
+            let c = data(m * NC, (m * 10 + NC) as u64);
+            let (mut a1, mut a2) = ([[f64::NAN; 8]; 8], [[f64::NAN; 8]; 8]);
+            gram_rows::<NC>(&c, m, &mut a1);
+            gram_rows_plain::<NC>(&c, m, &mut a2);
+            for j in 0..NC {
+                for k in 0..=j {
+                    assert_eq!(
+                        a1[j][k].to_bits(),
+                        a2[j][k].to_bits(),
+                        "m={m} NC={NC} ({k},{j})"
+                    );
+                    let plain: f64 = (0..m).map(|i| c[k * m + i] * c[j * m + i]).sum();
+                    assert!(
+                        (a1[j][k] - plain).abs() <= 1e-13 * (1.0 + plain.abs()),
+                        "value"
+                    );
                 }
             }
+        }
+        for m in [1, 3, 4, 5, 7, 8, 13, 16, 19] {
+            check::<1>(m);
+            check::<2>(m);
+            check::<4>(m);
+            check::<5>(m);
+            check::<8>(m);
         }
     }
 
