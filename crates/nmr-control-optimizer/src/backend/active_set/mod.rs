@@ -4,12 +4,16 @@
 //! # Method
 //!
 //! The problem min ||C z - d||^2 s.t. A z >= b, E z = f, lower <= z <= upper is solved as the quadratic program
-//! min 1/2 z^T H z - (C^T d)^T z with H = C^T C, without ever forming C^T C:
+//! min 1/2 z^T H z - (C^T d)^T z with H = C^T C, through a triangular factor H = R^T R:
 //!
 //! 1. QR of [C | d] gives R (n x n upper triangular, zero-padded when C has fewer rows than columns) and
 //!    g = (Q^T d)_{1..n}, so that ||C z - d||^2 = ||R z - g||^2 + const and H = R^T R. Householder reflections
 //!    for dense C; plane rotations row by row when the zeros of C make that cheaper (a Jacobian over a
-//!    diagonal of damping rows, block-diagonal two-arm problems), chosen by an operation count.
+//!    diagonal of damping rows, block-diagonal two-arm problems), chosen by an operation count. For n <= 7
+//!    and a well-conditioned C (a bound on kappa(R) of at most 1e3) R and g come instead from the Cholesky
+//!    factor of the Gram matrix [C d]^T [C d], formed explicitly: the same factor up to row signs, faster at
+//!    these sizes, with errors near eps kappa(C)^2 that the bound keeps at the level of the QR's at
+//!    kappa(C) = 1e3 (`factor::gram_cholesky`).
 //! 2. If R is rank deficient (a diagonal entry below `rank_tolerance` times the largest, or no objective rows),
 //!    an orthonormal basis V of its null space is found (Householder reflections of R's rows in order),
 //!    and the term eps ||V^T z||^2, eps = 1e-10 max ||R e_j||^2 (eps = 1 with no objective), is added by
@@ -1353,8 +1357,9 @@ impl ActiveSetSolver {
         }
     }
 
-    /// ||C x - d||^2 from the QR of [C | d]: ||R x - g||^2 plus the residual of Q^T d below row n (a sum of
-    /// squares, so no cancellation, and n^2/2 operations instead of mc n).
+    /// ||C x - d||^2: on the Gram path from C itself, else from the QR of [C | d]: ||R x - g||^2 plus the
+    /// residual of Q^T d below row n (a sum of squares, so no cancellation, and n^2/2 operations instead of
+    /// mc n).
     fn objective_at_x(&mut self) -> f64 {
         let n = self.n;
         if self.gram {
