@@ -663,14 +663,22 @@ fn null_space_upper_body<const LONG: bool>(
     tau: &mut [f64],
     v: &mut [f64],
 ) -> usize {
-    // M = R^T: column i is row i of R.
+    // M = R^T: column i is row i of R. Rows of R from `live` on are zero (a C with fewer rows than columns
+    // leaves the last n - mc): reflections leave such a column zero, so they are not applied to it.
+    let mut live = 0;
     for i in 0..n {
+        let mut nz = false;
         for j in 0..n {
-            m[i * n + j] = if j >= i { r[j * n + i] } else { 0.0 };
+            let v = if j >= i { r[j * n + i] } else { 0.0 };
+            nz |= v != 0.0;
+            m[i * n + j] = v;
+        }
+        if nz {
+            live = i + 1;
         }
     }
     let mut rank = 0;
-    for i in 0..n {
+    for i in 0..live {
         if rank == n {
             break;
         }
@@ -689,7 +697,7 @@ fn null_space_upper_body<const LONG: bool>(
         let vk = &col[rank..];
         // Four columns per sweep when they are long: their dot products share the loads of vk (the same sums as
         // one at a time).
-        let rest = n - i - 1;
+        let rest = live - i - 1;
         let mut j = 0;
         while LONG && j + 4 <= rest {
             let cs = |t: usize| &tail[(j + t) * n + rank..(j + t) * n + n];
