@@ -200,9 +200,9 @@ unsafe fn dot4_avx2(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -
     s
 }
 
-/// The Gram matrix of the NC (<= 8) columns of the column-major m-row `c`: a[j][k] = c_k . c_j for k < 4, and
+/// The Gram matrix of the NC (<= 8) columns of the column-major m-row `c`: `a[j][k] = c_k . c_j` for k < 4, and
 /// for every k < NC when j >= 4 (so the upper triangle and some of the lower). Each sum runs over the rows in
-/// order, c_j[i] c_k[i] added to it row by row; on a CPU with AVX2 by [`gram_rows_avx2`] (the same bits).
+/// order, `c_j[i] c_k[i]` added to it row by row; on a CPU with AVX2 by [`gram_rows_avx2`] (the same bits).
 #[inline(always)]
 pub fn gram_rows<const NC: usize>(c: &[f64], m: usize, a: &mut [[f64; 8]; 8]) {
     #[cfg(target_arch = "x86_64")]
