@@ -139,6 +139,10 @@ simd_dispatch! {
 /// Largest n for which [`gram_cholesky`] stands in for the QR.
 pub const GRAM_MAX_N: usize = 7;
 
+/// Smallest pivot of the Gram matrix's factor: below it the squares of C's entries approach the subnormal
+/// range (f64::MIN_POSITIVE / eps, about 1e-292).
+const GRAM_MIN_PIVOT: f64 = f64::MIN_POSITIVE / f64::EPSILON;
+
 /// R, g and ||d||^2 of the m x (n + 1) column-major [C | d] (leading dimension m; n <= [`GRAM_MAX_N`] <= m) from
 /// the Cholesky factor of its Gram matrix: [C d]^T [C d] = [R g; 0 rho]^T [R g; 0 rho] gives R^T R = C^T C and
 /// R^T g = C^T d, the R (up to the signs of its rows) and g of a QR of [C | d]. Returns ||d||^2; None when a pivot
@@ -213,8 +217,10 @@ fn gram_cholesky_n<const NC: usize>(
     let mut inv = [0.0f64; S];
     for k in 0..n {
         let d = a[k][k];
-        // (A NaN is refused too: non-finite data goes to the QR, whose factors carry it to the check.)
-        if d.is_nan() || d <= 0.0 {
+        // (A NaN is refused too: non-finite data goes to the QR, whose factors carry it to the check. So is a
+        // pivot near the subnormal range, where the Gram matrix's entries have lost their precision: C's
+        // entries below about 1e-146, which the QR's scaled norms handle.)
+        if d.is_nan() || d <= GRAM_MIN_PIVOT {
             return None;
         }
         let t = 1.0 / d;
@@ -1070,6 +1076,15 @@ mod tests {
             gram_cholesky(&nan, m, n, 1e3, &mut r, &mut g).is_none(),
             "NaN"
         );
+        // Entries whose Gram matrix overflows or underflows: refused (the QR scales its norms), never a NaN
+        // or infinite factor handed on.
+        for scale in [1e160, 1e-150, 1e-170] {
+            let big: Vec<f64> = data(m * (n + 1), 14).iter().map(|v| v * scale).collect();
+            assert!(
+                gram_cholesky(&big, m, n, 1e3, &mut r, &mut g).is_none(),
+                "scale {scale:e}"
+            );
+        }
         let wide = data(2 * 4, 12);
         let (mut r3, mut g3) = (vec![0.0; 9], vec![0.0; 3]);
         assert!(
