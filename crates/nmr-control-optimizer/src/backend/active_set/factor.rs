@@ -161,7 +161,7 @@ const GRAM_MIN_PIVOT: f64 = f64::MIN_POSITIVE / f64::EPSILON;
 /// The bound is the comparison matrix's: with M(R)_ii = |R_ii| and M(R)_ij = -|R_ij|, |R^{-1}| <= M(R)^{-1}
 /// entry by entry, so kappa_inf(R) <= ||R||_inf ||M(R)^{-1} e||_inf, one back substitution. It is not a bound
 /// on kappa_2 (that can be up to n times kappa_inf), but it lies above kappa_2 on every full-rank problem of the
-/// development and hard sets with m >= n (the arms: bounds 23..514 for kappa_2 9..131; kappa_2 = 6e4 gives
+/// development and hard sets with m >= n and n <= 16 (the arms: bounds 23..514 for kappa_2 9..131; kappa_2 = 6e4 gives
 /// 1e5).
 #[inline(always)]
 fn gram_cholesky_body(
