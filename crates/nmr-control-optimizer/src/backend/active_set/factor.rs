@@ -143,11 +143,11 @@ pub const GRAM_MAX_N: usize = 7;
 /// range (f64::MIN_POSITIVE / eps, about 1e-292).
 const GRAM_MIN_PIVOT: f64 = f64::MIN_POSITIVE / f64::EPSILON;
 
-/// R, g and ||d||^2 of the m x (n + 1) column-major [C | d] (leading dimension m; n <= [`GRAM_MAX_N`] <= m) from
-/// the Cholesky factor of its Gram matrix: [C d]^T [C d] = [R g; 0 rho]^T [R g; 0 rho] gives R^T R = C^T C and
-/// R^T g = C^T d, the R (up to the signs of its rows) and g of a QR of [C | d]. Returns ||d||^2; None when a pivot
-/// is not positive or when the bound below on kappa(R) exceeds `max_cond` (r, n x n with leading dimension n and
-/// zeros below the diagonal, and g are then scratch).
+/// R, g and ||d||^2 of the m x (n + 1) column-major [C | d] (leading dimension m; n <= [`GRAM_MAX_N`] and n <= m) from
+/// the Cholesky factor of its Gram matrix: [C d]^T [C d] = [R g; 0 rho]^T [R g; 0 rho] gives R^T R = C^T C and R^T g =
+/// C^T d, the R (up to the signs of its rows) and g of a QR of [C | d]. Returns ||d||^2; None when a pivot is not
+/// positive or when the bound below on kappa(R) exceeds `max_cond` (r, n x n with leading dimension n and zeros below
+/// the diagonal, and g are then scratch).
 ///
 /// Why by hand, and why not always: for an arm's 13 x 7 C the Gram matrix is thirteen outer products of C's
 /// rows in registers ([`gram_rows`]) and its factor about 140 multiply-adds on a small array: 2 064
@@ -161,8 +161,8 @@ const GRAM_MIN_PIVOT: f64 = f64::MIN_POSITIVE / f64::EPSILON;
 /// The bound is the comparison matrix's: with M(R)_ii = |R_ii| and M(R)_ij = -|R_ij|, |R^{-1}| <= M(R)^{-1}
 /// entry by entry, so kappa_inf(R) <= ||R||_inf ||M(R)^{-1} e||_inf, one back substitution. It is not a bound
 /// on kappa_2 (that can be up to n times kappa_inf), but it lies above kappa_2 on every full-rank problem of the
-/// development and hard sets with m >= n and n <= 16 (the arms: bounds 23..514 for kappa_2 9..131; kappa_2 = 6e4 gives
-/// 1e5).
+/// development and hard sets with m >= n and n <= 16 (the arms: bounds 23..514 for kappa_2 9..131; kappa_2 =
+/// 6e4 gives 1e5).
 #[inline(always)]
 fn gram_cholesky_body(
     c: &[f64],
@@ -196,7 +196,8 @@ fn gram_cholesky_n<const NC: usize>(
 ) -> Option<f64> {
     const S: usize = GRAM_MAX_N + 1;
     let n = NC - 1;
-    if m < n || m < 1 {
+    // (n >= 1, so this also refuses m = 0.)
+    if m < n {
         return None;
     }
     let (r, g) = (&mut r[..n * n], &mut g[..n]);

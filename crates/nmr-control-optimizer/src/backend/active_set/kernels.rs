@@ -80,9 +80,10 @@ pub fn dot(x: &[f64], y: &[f64]) -> f64 {
 /// [v . c0, v . c1, v . c2, v . c3] over v's length (each c_k at least as long), in four lanes each: v is loaded
 /// once for four independent sums.
 ///
-/// From 8 entries on, on a CPU with AVX2, this runs [`dot4_avx2`], written with explicit vector instructions: left to itself the
-/// compiler vectorises [`dot4_lanes`] across the four sums instead of along the lanes, with a transpose of
-/// every loaded block (38 instructions per block of four rows instead of 14).
+/// From 8 entries on, on a CPU with AVX2, this runs [`dot4_avx2`], written with explicit vector instructions:
+/// left to itself the compiler vectorises [`dot4_lanes`] across the four sums instead of along the lanes, with a
+/// transpose of every loaded block (38 instructions per block of four rows in `gemv_t`'s loop, against 12 with
+/// `dot4_avx2`).
 #[inline(always)]
 pub fn dot4(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> [f64; 4] {
     #[cfg(target_arch = "x86_64")]

@@ -804,17 +804,17 @@ impl ActiveSetSolver {
     /// cheaper, by Householder reflections otherwise.
     fn factor_objective(&mut self) {
         let (n, mc) = (self.n, self.mc);
-        if self.row_first.len() < mc {
-            self.row_first.resize(mc, 0);
-            self.row_last.resize(mc, 0);
-            self.placed.resize(mc, false);
-        }
         self.gram = false;
         if let Some(dd) = gram_cholesky(&self.qr, mc, n, GRAM_MAX_COND, &mut self.r, &mut self.g) {
             self.gram = true;
             // (Cancels when the fit is close; objective_at_x does not use it on this path.)
             self.rss = (dd - dot(&self.g[..n], &self.g[..n])).max(0.0);
             return;
+        }
+        if self.row_first.len() < mc {
+            self.row_first.resize(mc, 0);
+            self.row_last.resize(mc, 0);
+            self.placed.resize(mc, false);
         }
         row_supports(&self.qr, mc, n, &mut self.row_first, &mut self.row_last);
         let (hh, rot) = qr_costs(mc, n, &self.row_first[..mc], &self.row_last[..mc]);
