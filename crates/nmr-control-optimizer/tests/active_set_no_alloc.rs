@@ -108,3 +108,78 @@ fn repeated_solves_do_not_allocate() {
         );
     }
 }
+
+/// The factor of C is found by one of several paths (the Gram matrix's Cholesky factor, Householder
+/// reflections, rotations row by row, and the rank-deficient regularisation on top of either QR), chosen per
+/// solve from C's values. A controller's C can move from one to another without changing size, and the
+/// solver allocates only when a size grows: after a first solve on the Gram path, solves of the same sizes
+/// that take each other path allocate nothing.
+#[test]
+fn switching_the_factor_path_at_one_size_does_not_allocate() {
+    let (n, mc) = (7, 13);
+    let mut seed = 777u64;
+    let mut rnd = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    let dense = Mat::from_fn(mc, n, |_, _| rnd());
+    // Well conditioned and dense: the Gram path.
+    let gram = dense.clone();
+    // Two nearly equal columns (kappa about 1e5): Householder.
+    let mut householder = dense.clone();
+    for i in 0..mc {
+        householder[(i, n - 1)] = householder[(i, n - 2)] + 1e-5 * rnd();
+    }
+    // A sparse 6 x 7 Jacobian (two entries per row) over weak damping rows (one entry each; kappa about 1e4):
+    // rotations row by row cost less than Householder reflections here.
+    let rotations = Mat::from_fn(mc, n, |i, j| {
+        if i < 6 {
+            if j == i || j == i + 1 {
+                dense[(i, j)]
+            } else {
+                0.0
+            }
+        } else if i - 6 == j {
+            1e-4
+        } else {
+            0.0
+        }
+    });
+    // Two equal columns: rank-deficient.
+    let mut rank_def = dense.clone();
+    for i in 0..mc {
+        rank_def[(i, n - 1)] = rank_def[(i, n - 2)];
+    }
+    let d = Col::from_fn(mc, |_| rnd());
+    let with_c = |c: &Mat<f64>| {
+        Problem::new(c.clone(), d.clone())
+            .with_inequalities(
+                Mat::from_fn(3 * n, n, |i, j| ((i * 7 + j * 3) % 11) as f64 / 5.0 - 1.0),
+                Col::from_fn(3 * n, |i| -0.3 - 0.01 * i as f64),
+            )
+            .with_bounds(Col::full(n, -0.7), Col::full(n, 0.7))
+    };
+    let problems: Vec<Problem> = [&gram, &householder, &rotations, &rank_def, &gram]
+        .into_iter()
+        .map(with_c)
+        .collect();
+    let mut solver = Solver::new(Settings::default()).unwrap();
+    let mut sol = Solution::default();
+    solver.solve(problems[0].as_ref(), &mut sol).unwrap();
+    let mut statuses = Vec::with_capacity(problems.len());
+    let before = ALLOCS.load(Ordering::SeqCst);
+    COUNTING.with(|c| c.set(true));
+    for p in &problems {
+        solver.solve(p.as_ref(), &mut sol).unwrap();
+        statuses.push(sol.status);
+    }
+    COUNTING.with(|c| c.set(false));
+    let after = ALLOCS.load(Ordering::SeqCst);
+    assert_eq!(after - before, 0, "{} allocations", after - before);
+    assert!(
+        statuses.iter().all(|s| *s == Status::Optimal),
+        "{statuses:?}"
+    );
+}

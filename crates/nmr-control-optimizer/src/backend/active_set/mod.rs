@@ -688,6 +688,19 @@ impl ActiveSetSolver {
         grow(&mut self.r, n * n);
         grow(&mut self.g, n);
         grow(&mut self.cres, mc);
+        // The scratch of every way of factoring C (the rotations' and the regularisation's included), grown
+        // whichever one this solve takes: a later solve of the same sizes may take another, and must not
+        // allocate.
+        grow(&mut self.rr, n * n);
+        grow(&mut self.qr_row, n);
+        if self.rend.len() < n {
+            self.rend.resize(n, 0);
+        }
+        if self.row_first.len() < mc {
+            self.row_first.resize(mc, 0);
+            self.row_last.resize(mc, 0);
+            self.placed.resize(mc, false);
+        }
         self.factor_objective();
         // The scale of R is its largest column norm (= C's largest column norm), not its largest diagonal
         // entry: without pivoting a diagonal can be tiny while its row is not (C = [1e-4, 0.6] gives
@@ -732,7 +745,6 @@ impl ActiveSetSolver {
             // space is exact after one pass. If R's rows span everything after all (a small pivot on an
             // independent column), eps I instead.
             self.k_null = self.null_basis();
-            grow(&mut self.rr, n * n);
             if self.k_null > 0 {
                 let k = self.k_null;
                 add_rows(
@@ -811,19 +823,9 @@ impl ActiveSetSolver {
             self.rss = (dd - dot(&self.g[..n], &self.g[..n])).max(0.0);
             return;
         }
-        if self.row_first.len() < mc {
-            self.row_first.resize(mc, 0);
-            self.row_last.resize(mc, 0);
-            self.placed.resize(mc, false);
-        }
         row_supports(&self.qr, mc, n, &mut self.row_first, &mut self.row_last);
         let (hh, rot) = qr_costs(mc, n, &self.row_first[..mc], &self.row_last[..mc]);
         if rot < hh {
-            grow(&mut self.rr, n * n);
-            grow(&mut self.qr_row, n);
-            if self.rend.len() < n {
-                self.rend.resize(n, 0);
-            }
             self.rss = givens_qr(
                 &self.qr,
                 mc,
