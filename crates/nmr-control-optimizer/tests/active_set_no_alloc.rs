@@ -183,3 +183,60 @@ fn switching_the_factor_path_at_one_size_does_not_allocate() {
         "{statuses:?}"
     );
 }
+
+/// A large dense problem with many rows violated at the objective's optimum runs its iterations in
+/// transformed coordinates (with the images of A's rows, n x ma numbers); the same sizes with a bound, or
+/// warm-started, run them in the original ones. After a first solve in the original coordinates, solves that
+/// move to the transformed ones and back allocate nothing.
+#[test]
+fn moving_between_coordinate_systems_at_one_size_does_not_allocate() {
+    for (n, mc) in [(40, 40), (40, 28)] {
+        let mut seed = 4242u64 + mc as u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let ma = 2 * n;
+        let c = Mat::from_fn(mc, n, |_, _| rnd());
+        let a = Mat::from_fn(ma, n, |_, _| rnd());
+        let w = Col::from_fn(n, |_| 30.0 * rnd());
+        let d = Col::from_fn(mc, |i| (0..n).map(|j| c[(i, j)] * w[j]).sum());
+        // x = 0 is feasible; about half the rows are violated at the objective's optimum w.
+        let b = Col::from_fn(ma, |_| -0.2 - 0.3 * rnd().abs());
+        let free = Problem::new(c, d).with_inequalities(a, b);
+        let lower = Col::from_fn(n, |j| if j == 0 { -1e300 } else { f64::NEG_INFINITY });
+        let bounded = free.clone().with_bounds(lower, Col::full(n, f64::INFINITY));
+        let cold = Settings {
+            warm_start: false,
+            ..Settings::default()
+        };
+        let mut solvers = [
+            Solver::new(cold).unwrap(),
+            Solver::new(Settings::default()).unwrap(),
+        ];
+        let mut sol = Solution::default();
+        for solver in &mut solvers {
+            solver.solve(bounded.as_ref(), &mut sol).unwrap();
+        }
+        let mut statuses = Vec::with_capacity(8);
+        let before = ALLOCS.load(Ordering::SeqCst);
+        COUNTING.with(|c| c.set(true));
+        for solver in &mut solvers {
+            for p in [&free, &bounded, &free, &free] {
+                solver.solve(p.as_ref(), &mut sol).unwrap();
+                statuses.push((sol.status, sol.iterations));
+            }
+        }
+        COUNTING.with(|c| c.set(false));
+        let after = ALLOCS.load(Ordering::SeqCst);
+        assert_eq!(after - before, 0, "mc={mc}: {} allocations", after - before);
+        assert!(
+            statuses.iter().all(|s| s.0 == Status::Optimal),
+            "{statuses:?}"
+        );
+        // The cold solves of the free problem: many iterations (the transformed coordinates' case).
+        assert!(statuses[0].1 > n / 2, "mc={mc}: {statuses:?}");
+    }
+}

@@ -502,6 +502,31 @@ simd_dispatch! {
     pub fn solve_upper(r: &[f64], ld: usize, n: usize, inv: &[f64], x: &mut [f64]) => solve_upper_body
 }
 
+/// Solves M R = B in place for the m x n column-major M (leading dimension m; B on entry), R upper triangular
+/// n x n (column-major, leading dimension ld): row i of M is then R^{-T} applied to row i of B, for all m rows
+/// at once. Column j of M is (B_j - sum_{k<j} R_kj M_k) / R_jj, a column update of length m per solved column
+/// (four columns per sweep, [`gemv_acc_body`]): the same substitution as m calls of
+/// [`solve_upper_transpose`], in long contiguous updates instead of m short dot products per column. A zero
+/// pivot gives a zero column (as [`pivot`]).
+#[inline(always)]
+fn solve_upper_right_body(r: &[f64], ld: usize, n: usize, inv: &[f64], mm: &mut [f64], m: usize) {
+    for j in 0..n {
+        let (done, rest) = mm.split_at_mut(j * m);
+        let col = &mut rest[..m];
+        gemv_acc_body(done, m, j, -1.0, &r[j * ld..j * ld + j], col);
+        let piv = r[j * ld + j];
+        for v in col.iter_mut() {
+            *v = pivot(*v, piv, inv, j);
+        }
+    }
+}
+
+simd_dispatch! {
+    /// [`solve_upper_right_body`], compiled for the baseline and for AVX2. `inv`: the reciprocals of R's
+    /// diagonal ([`reciprocals`]), or empty to divide.
+    pub fn solve_upper_right(r: &[f64], ld: usize, n: usize, inv: &[f64], mm: &mut [f64], m: usize) => solve_upper_right_body
+}
+
 /// Solves R^T x = b in place (R upper triangular, so R^T is lower triangular).
 #[inline]
 pub fn solve_upper_transpose(r: &[f64], ld: usize, n: usize, inv: &[f64], x: &mut [f64]) {
@@ -1012,7 +1037,54 @@ mod tests {
                     );
                 }
             }
+            // All rows of B at once: M R = B, row i of M against the transposed solve of row i, for rows
+            // with leading zeros (a bound's, one arm's of two) and dense ones.
+            for (rows, inv) in [1usize, 5, 2 * n + 3]
+                .into_iter()
+                .flat_map(|rows| invs.map(|inv| (rows, inv)))
+            {
+                let mut bm = data(rows * n, 11 * rows as u64);
+                for i in 0..rows {
+                    for j in 0..(i % 3) * n / 3 {
+                        bm[j * rows + i] = 0.0;
+                    }
+                }
+                let (mut m1, mut m2) = (bm.clone(), bm.clone());
+                solve_upper_right(&r, ld, n, inv, &mut m1, rows);
+                solve_upper_right_body(&r, ld, n, inv, &mut m2, rows);
+                assert_eq!(m1, m2, "solve_upper_right n={n} rows={rows}");
+                for i in 0..rows {
+                    let mut y: Vec<f64> = (0..n).map(|j| bm[j * rows + i]).collect();
+                    solve_upper_transpose(&r, ld, n, inv, &mut y);
+                    for j in 0..n {
+                        let mj = m1[j * rows + i];
+                        if bm[..(j + 1) * rows]
+                            .iter()
+                            .skip(i)
+                            .step_by(rows)
+                            .all(|&v| v == 0.0)
+                        {
+                            assert_eq!(mj, 0.0, "leading zeros kept, n={n} row {i}");
+                        }
+                        // Both are backward stable: compare against R^T's row sums of |entries|.
+                        let scale: f64 = (0..=j).map(|k| (r[j * ld + k] * y[k]).abs()).sum();
+                        assert!(
+                            (mj - y[j]).abs()
+                                <= 1e-12 * (scale + bm[j * rows + i].abs()) / r[j * ld + j].abs(),
+                            "M R = B against R^T y = b, n={n} row {i} col {j}: {mj} vs {}",
+                            y[j]
+                        );
+                    }
+                }
+            }
         }
+        // A zero pivot gives a zero column, never a NaN.
+        let mut r = upper(4, 4, 1);
+        r[2 * 4 + 2] = 0.0;
+        let mut mm = data(3 * 4, 2);
+        solve_upper_right(&r, 4, 4, &[], &mut mm, 3);
+        assert!(mm.iter().all(|v| v.is_finite()));
+        assert!(mm[2 * 3..3 * 3].iter().all(|&v| v == 0.0));
     }
 
     /// The Gram path's R and g against the Householder QR's (rows up to sign), its ||d||^2, and its refusals:

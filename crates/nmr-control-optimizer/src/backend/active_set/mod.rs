@@ -32,6 +32,12 @@
 //!    on single variables (normal e_j, whose forward substitution starts at j). A constraint is violated when
 //!    (b_i - a_i z) > feasibility_tolerance (||a_i|| + |b_i|), which makes the test invariant to the scaling of
 //!    rows and separates degenerate vertices from infeasibility.
+//!
+//!    On a large dense problem (n >= 16, no finite bounds) whose first scan finds at least a quarter of A's
+//!    rows violated, the iterations move to y = R_e (x - x_unc) (`enter_y_space`): the images M = A R_e^{-1}
+//!    of all rows are formed once, in long column updates; then an image is a row of M, a scan is
+//!    M y - b', and a step is y += t zy, so an iteration does no triangular solve with R_e. The last scan is
+//!    repeated on A x - b in x, where the iterations go on if R_e's conditioning hid a violation.
 //! 4. A violated constraint whose normal lies in the span of the active normals, with no active inequality
 //!    whose multiplier can shrink, proves infeasibility: its normal and the active ones combine to a Farkas
 //!    certificate (reported in `Solution::conflicting`). Two checks guard that verdict, because the images
@@ -60,8 +66,8 @@ use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
 
 use factor::{
     add_rows, add_tikhonov, givens_qr, gram_cholesky, householder_qr, null_space_upper, qr_costs,
-    reciprocals, rotate_columns, row_supports, solve_upper, solve_upper_transpose,
-    solve_upper_transpose_from,
+    reciprocals, rotate_columns, row_supports, solve_upper, solve_upper_right,
+    solve_upper_transpose, solve_upper_transpose_from,
 };
 use kernels::{axpy, dot, gemv_acc, gemv_t, givens, norm2, orthogonalize};
 
@@ -80,6 +86,15 @@ const BROKEN_COORDS: f64 = 1e3 * f64::EPSILON;
 /// The Gram matrix's Cholesky factor stands in for the QR of C when its bound on kappa_inf(R) is at most this
 /// (`gram_cholesky`).
 const GRAM_MAX_COND: f64 = 1e3;
+/// The iterations move to the transformed coordinates y = R_e (x - x_unc) (`enter_y_space`) only from this
+/// many variables: below it the two triangular solves an iteration saves cost less than the images of A.
+const Y_MIN_N: usize = 16;
+/// ... and when at least this fraction (1 / Y_VIOLATED_DIV) of A's rows is violated at the first scan: the
+/// images cost about ma n^2 / 2 multiply-adds in long vector updates, an iteration saves about n^2 in two
+/// triangular solves at about twice the cost per multiply-add, and the count of violated rows is the
+/// estimate of the iterations to come (dev set: 35-38 of 80 on the dense random family, 1-4 of 80 on the
+/// two-arm one).
+const Y_VIOLATED_DIV: usize = 4;
 /// Proximal passes stop when ||R (z_{k+1} - z_k)|| is below this times the scale of R z and g.
 const PASS_TOL: f64 = 1e-13;
 
@@ -153,6 +168,18 @@ pub struct ActiveSetSolver {
     anorm: Vec<f64>,
     /// A x - b, the residuals of the pricing scan.
     ares: Vec<f64>,
+    /// The iterations in transformed coordinates (`enter_y_space`): the images M = A R_e^{-1} of A's rows
+    /// (ma x n, column-major; `m_ready` once computed in a solve), b' = b - A x_unc, and the point
+    /// y = R_e (x - x_unc), so that A x - b = M y - b' and a step moves y along the remainder zy itself.
+    /// `ymode` while the iterations run on y, `x_stale` while x lags behind it; `y_eligible`: the problem
+    /// qualifies (at least Y_MIN_N variables, no finite bounds, whose scan needs x).
+    ym: Vec<f64>,
+    bp: Vec<f64>,
+    yv: Vec<f64>,
+    m_ready: bool,
+    ymode: bool,
+    x_stale: bool,
+    y_eligible: bool,
     /// E row-major (me x n), f (possibly replaced by a least-squares compromise), row norms.
     erow: Vec<f64>,
     fvec: Vec<f64>,
@@ -299,7 +326,14 @@ impl ActiveSetSolver {
     /// mv <- m = R_e^{-T} n_id. It depends on the constraint alone (R_e is fixed for a solve), so a constraint
     /// re-examined after drops reuses it.
     fn fill_mv(&mut self, id: usize) {
-        let n = self.n;
+        let (n, ma) = (self.n, self.ma);
+        if self.m_ready && id < ma {
+            // Row id of M = A R_e^{-1}.
+            for (j, v) in self.mv[..n].iter_mut().enumerate() {
+                *v = self.ym[j * ma + id];
+            }
+            return;
+        }
         let mut mv = std::mem::take(&mut self.mv);
         self.normal_into(id, &mut mv);
         let start = mv[..n].iter().position(|&v| v != 0.0).unwrap_or(n);
@@ -361,8 +395,10 @@ impl ActiveSetSolver {
     fn solve_eqp(&mut self) {
         let n = self.n;
         let q = self.active.len();
+        self.x_stale = false;
         if q == 0 {
             self.x[..n].copy_from_slice(&self.xunc[..n]);
+            self.yv[..n].fill(0.0);
             return;
         }
         for j in 0..q {
@@ -375,6 +411,7 @@ impl ActiveSetSolver {
         let w = &mut self.zv[..n];
         w.fill(0.0);
         gemv_acc(&self.qm, n, q, 1.0, &self.rv[..q], w);
+        self.yv[..n].copy_from_slice(w);
         solve_upper(&self.re, n, n, &self.re_inv[..n], w);
         for ((x, xu), wi) in self.x[..n].iter_mut().zip(&self.xunc[..n]).zip(w.iter()) {
             *x = xu + wi;
@@ -443,12 +480,21 @@ impl ActiveSetSolver {
         let (n, ma) = (self.n, self.ma);
         let mut best = None;
         let mut worst = 0.0;
-        residuals(
-            &self.acol,
-            &self.bvec[..ma],
-            &self.x[..n],
-            &mut self.ares[..ma],
-        );
+        if self.ymode {
+            residuals(
+                &self.ym[..ma * n],
+                &self.bp[..ma],
+                &self.yv[..n],
+                &mut self.ares[..ma],
+            );
+        } else {
+            residuals(
+                &self.acol,
+                &self.bvec[..ma],
+                &self.x[..n],
+                &mut self.ares[..ma],
+            );
+        }
         let ares = &self.ares[..ma];
         if !self.a_checked {
             // A non-finite entry of A or b (or an x spoiled by one through a warm-started row) makes its
@@ -498,22 +544,60 @@ impl ActiveSetSolver {
         best
     }
 
-    /// The dual active-set iterations from a dual-feasible start (x optimal on the active set, u >= 0).
+    /// The inactive rows of A that the last scan found violated (its residuals are in ares).
+    fn count_violated(&mut self) -> usize {
+        let mut count = 0;
+        for i in 0..self.ma {
+            let s = self.ares[i];
+            if s < 0.0
+                && !self.is_active[i]
+                && -s > self.feas_tol * (self.a_row_norm(i) + self.bvec[i].abs())
+            {
+                count += 1;
+            }
+        }
+        count
+    }
+
+    /// The dual active-set iterations from a dual-feasible start (x optimal on the active set, u >= 0, just
+    /// computed by solve_eqp_dual_feasible). On return x is current, whichever coordinates the iterations ran
+    /// in.
     fn iterate(&mut self, out: &mut Solution) -> Outcome {
         let n = self.n;
         // The caller has just computed x from the factor (solve_eqp_dual_feasible); x and u are refreshed
         // from it again only after more than STEPS_WITHOUT_REFRESH incremental steps.
         let mut refreshed_at = self.iterations;
-        loop {
-            let Some((p, mut sp)) = self.most_violated() else {
+        let mut first_scan = true;
+        let outcome = 'run: loop {
+            let found = self.most_violated();
+            if first_scan {
+                first_scan = false;
+                if self.y_eligible
+                    && found.is_some()
+                    && !self.a_nonfinite
+                    && self.count_violated() * Y_VIOLATED_DIV >= self.ma
+                {
+                    self.enter_y_space();
+                }
+            }
+            let Some((p, mut sp)) = found else {
+                if self.ymode {
+                    // The scan in y priced M y - b', whose rounding R_e's conditioning amplifies (1e5 and more
+                    // with a Tikhonov term): the verdict is taken on A x - b, in x, where the iterations go on
+                    // if a row is still violated there.
+                    self.sync_x();
+                    self.ymode = false;
+                    continue;
+                }
                 if self.iterations - refreshed_at <= STEPS_WITHOUT_REFRESH {
-                    return Outcome::Optimal;
+                    break 'run Outcome::Optimal;
                 }
                 // Recompute x from the factor to shed the drift of the incremental steps, then re-check,
                 // unless the refresh dropped nothing and moved x by at most a hundredth of the violation
                 // tolerance: |a . dx| <= ||a|| ||dx||, so no row or bound can then be violated by more than
                 // 1.01 times the tolerance the scan just accepted.
                 let before = self.iterations;
+                self.sync_x();
                 self.tmp2[..n].copy_from_slice(&self.x[..n]);
                 self.solve_eqp_dual_feasible();
                 if self.iterations == before {
@@ -522,7 +606,7 @@ impl ActiveSetSolver {
                         d2 += (a - b) * (a - b);
                     }
                     if d2.sqrt() <= 0.01 * self.feas_tol {
-                        return Outcome::Optimal;
+                        break 'run Outcome::Optimal;
                     }
                 }
                 refreshed_at = self.iterations;
@@ -531,7 +615,7 @@ impl ActiveSetSolver {
             let mut up = 0.0;
             loop {
                 if self.iterations >= self.max_iterations {
-                    return Outcome::IterationLimit;
+                    break 'run Outcome::IterationLimit;
                 }
                 let q = self.active.len();
                 self.fill_dv(p);
@@ -565,6 +649,7 @@ impl ActiveSetSolver {
                 };
                 let t = t1.min(t2);
                 if t == f64::INFINITY {
+                    self.sync_x();
                     if !self.certificate_significant(p, sp) {
                         // p's violation is rounding at an ill-conditioned vertex: p is accepted as met
                         // until the active set changes, and the scan goes on.
@@ -576,7 +661,7 @@ impl ActiveSetSolver {
                         break;
                     }
                     self.certificate(p, out);
-                    return Outcome::Infeasible;
+                    break 'run Outcome::Infeasible;
                 }
                 for j in 0..q {
                     self.u[j] -= t * self.rv[j];
@@ -588,10 +673,15 @@ impl ActiveSetSolver {
                     self.iterations += 1;
                     continue;
                 }
-                // The primal step direction z = R_e^{-1} zy.
-                self.zv[..n].copy_from_slice(&self.zy[..n]);
-                solve_upper(&self.re, n, n, &self.re_inv[..n], &mut self.zv);
-                axpy(t, &self.zv[..n], &mut self.x[..n]);
+                if self.ymode {
+                    axpy(t, &self.zy[..n], &mut self.yv[..n]);
+                    self.x_stale = true;
+                } else {
+                    // The primal step direction z = R_e^{-1} zy.
+                    self.zv[..n].copy_from_slice(&self.zy[..n]);
+                    solve_upper(&self.re, n, n, &self.re_inv[..n], &mut self.zv);
+                    axpy(t, &self.zv[..n], &mut self.x[..n]);
+                }
                 if t2 <= t1 {
                     self.add_to_factor(p);
                     self.u.push(up);
@@ -601,13 +691,70 @@ impl ActiveSetSolver {
                 self.u[l] = 0.0;
                 self.drop_from_factor(l);
                 self.iterations += 1;
-                let b = self.rhs(p);
-                sp = self.ndot(p, &self.x) - b;
+                sp = if self.ymode && p < self.ma {
+                    // (mv holds m_p: fill_dv(p) above.)
+                    dot(&self.mv[..n], &self.yv[..n]) - self.bp[p]
+                } else {
+                    self.sync_x();
+                    let b = self.rhs(p);
+                    self.ndot(p, &self.x) - b
+                };
                 if sp >= 0.0 {
                     break;
                 }
             }
+        };
+        self.sync_x();
+        self.ymode = false;
+        outcome
+    }
+
+    /// The images M = A R_e^{-1} (once per solve) and b' = b - A x_unc (once per x_unc), then the iterations
+    /// go on in y = R_e (x - x_unc), which solve_eqp has just left in yv. There a scan is M y - b' (the same
+    /// cost as A x - b), an image m_i = R_e^{-T} a_i is row i of M, and a step is y += t zy: the two
+    /// triangular solves of an iteration in x (m_i and the step direction R_e^{-1} zy) are gone.
+    fn enter_y_space(&mut self) {
+        let (n, ma) = (self.n, self.ma);
+        if !self.m_ready {
+            self.ym[..ma * n].copy_from_slice(&self.acol[..ma * n]);
+            solve_upper_right(
+                &self.re,
+                n,
+                n,
+                &self.re_inv[..n],
+                &mut self.ym[..ma * n],
+                ma,
+            );
+            self.m_ready = true;
         }
+        residuals(
+            &self.acol,
+            &self.bvec[..ma],
+            &self.xunc[..n],
+            &mut self.bp[..ma],
+        );
+        for v in &mut self.bp[..ma] {
+            *v = -*v;
+        }
+        self.ymode = true;
+    }
+
+    /// x = x_unc + R_e^{-1} y after steps in y.
+    fn sync_x(&mut self) {
+        if !self.x_stale {
+            return;
+        }
+        let n = self.n;
+        self.zv[..n].copy_from_slice(&self.yv[..n]);
+        solve_upper(&self.re, n, n, &self.re_inv[..n], &mut self.zv);
+        for ((x, xu), w) in self.x[..n]
+            .iter_mut()
+            .zip(&self.xunc[..n])
+            .zip(&self.zv[..n])
+        {
+            *x = xu + w;
+        }
+        self.x_stale = false;
     }
 
     /// ||n_id||.
@@ -769,6 +916,12 @@ impl ActiveSetSolver {
         grow(&mut self.bvec, ma);
         grow(&mut self.anorm, ma);
         grow(&mut self.ares, ma);
+        grow(&mut self.ym, ma * n);
+        grow(&mut self.bp, ma);
+        grow(&mut self.yv, n.max(1));
+        self.m_ready = false;
+        self.ymode = false;
+        self.x_stale = false;
         copy_mat(&mut self.acol, p.a);
         copy_col(&mut self.bvec, p.b);
         self.anorm.fill(-1.0);
@@ -789,6 +942,9 @@ impl ActiveSetSolver {
         grow(&mut self.hi, n);
         copy_col(&mut self.lo, p.lower);
         copy_col(&mut self.hi, p.upper);
+        self.y_eligible = n >= Y_MIN_N
+            && self.lo[..n].iter().all(|&v| v == f64::NEG_INFINITY)
+            && self.hi[..n].iter().all(|&v| v == f64::INFINITY);
         let nid = ma + 2 * n + me;
         if self.is_active.len() != nid {
             self.is_active.resize(nid, false);
@@ -1510,5 +1666,71 @@ impl ActiveSetSolver {
         }
         self.warm_dims = Some(dims);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::kernels::tests::data;
+    use super::*;
+    use crate::Problem;
+    use faer::{Col, Mat};
+
+    /// A dense n-variable problem with 2n rows, c_rows rows of C, the objective's unconstrained optimum
+    /// violating about half of them.
+    fn dense(n: usize, c_rows: usize, seed: u64) -> Problem {
+        let c = data(c_rows * n, seed);
+        let a = data(2 * n * n, seed + 1);
+        let w = data(n, seed + 2);
+        let c = Mat::from_fn(c_rows, n, |i, j| c[j * c_rows + i]);
+        let a = Mat::from_fn(2 * n, n, |i, j| a[j * 2 * n + i]);
+        // d = C w: the unconstrained optimum is w (full rank); b = A w + |row| puts each row with a . w
+        // near zero or positive on the wrong side of it.
+        let d = Col::from_fn(c_rows, |i| (0..n).map(|j| c[(i, j)] * 30.0 * w[j]).sum());
+        let b = Col::from_fn(2 * n, |i| {
+            let aw: f64 = (0..n).map(|j| a[(i, j)] * 30.0 * w[j]).sum();
+            if i % 2 == 0 { aw + 1.0 } else { aw - 1.0 }
+        });
+        Problem::new(c, d).with_inequalities(a, b)
+    }
+
+    fn solve(p: &Problem) -> (ActiveSetSolver, Solution) {
+        let mut s = ActiveSetSolver::new();
+        let mut out = Solution::default();
+        s.solve(p.as_ref(), &Settings::default(), &mut out).unwrap();
+        (s, out)
+    }
+
+    /// The iterations move to y = R_e (x - x_unc) on a large dense problem with many violated rows, and not
+    /// on a small one, one with bounds, or one started close to its optimum (few violated rows); both
+    /// coordinates give the same answer.
+    #[test]
+    fn transformed_coordinates_are_taken_when_they_pay() {
+        for (n, c_rows) in [(24, 30), (40, 40), (40, 25)] {
+            let p = dense(n, c_rows, n as u64);
+            let (s, y) = solve(&p);
+            assert!(s.m_ready, "n={n}: the images M were not formed");
+            assert!(!s.ymode && !s.x_stale, "n={n}: left in y");
+            assert_eq!(y.status, Status::Optimal);
+            assert!(y.iterations > n / 2, "n={n}: {} iterations", y.iterations);
+            let lower = Col::from_fn(n, |j| if j == 1 { -1e300 } else { f64::NEG_INFINITY });
+            let bounded = p.clone().with_bounds(lower, Col::full(n, f64::INFINITY));
+            let (s, x) = solve(&bounded);
+            assert!(!s.m_ready, "n={n}: bounds keep the iterations in x");
+            assert_eq!(x.status, Status::Optimal);
+            let dx = (0..n).map(|j| (x.x[j] - y.x[j]).abs()).fold(0.0, f64::max);
+            let tol = if c_rows >= n { 1e-11 } else { 1e-7 };
+            assert!(dx < tol * (1.0 + y.x.norm_l2()), "n={n}: x differs by {dx}");
+            assert_eq!(x.active_set, y.active_set, "n={n}");
+            // Re-solving from the previous active set leaves few rows violated: the images would not pay.
+            let mut s = ActiveSetSolver::new();
+            let mut out = Solution::default();
+            s.solve(p.as_ref(), &Settings::default(), &mut out).unwrap();
+            s.solve(p.as_ref(), &Settings::default(), &mut out).unwrap();
+            assert!(!s.m_ready, "n={n}: a warm re-solve formed M");
+        }
+        let p = dense(12, 12, 3);
+        let (s, out) = solve(&p);
+        assert!(!s.m_ready && out.iterations > 3, "n=12 is below Y_MIN_N");
     }
 }
