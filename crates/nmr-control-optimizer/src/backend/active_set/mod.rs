@@ -180,6 +180,8 @@ pub struct ActiveSetSolver {
     ymode: bool,
     x_stale: bool,
     y_eligible: bool,
+    /// Whether any variable has a finite bound (else the scan skips them).
+    has_bounds: bool,
     /// E row-major (me x n), f (possibly replaced by a least-squares compromise), row norms.
     erow: Vec<f64>,
     fvec: Vec<f64>,
@@ -515,6 +517,9 @@ impl ActiveSetSolver {
                     }
                 }
             }
+        }
+        if !self.has_bounds {
+            return best;
         }
         for j in 0..n {
             let xj = self.x[j];
@@ -942,9 +947,9 @@ impl ActiveSetSolver {
         grow(&mut self.hi, n);
         copy_col(&mut self.lo, p.lower);
         copy_col(&mut self.hi, p.upper);
-        self.y_eligible = n >= Y_MIN_N
-            && self.lo[..n].iter().all(|&v| v == f64::NEG_INFINITY)
-            && self.hi[..n].iter().all(|&v| v == f64::INFINITY);
+        self.has_bounds = self.lo[..n].iter().any(|&v| v > f64::NEG_INFINITY)
+            || self.hi[..n].iter().any(|&v| v < f64::INFINITY);
+        self.y_eligible = n >= Y_MIN_N && !self.has_bounds;
         let nid = ma + 2 * n + me;
         if self.is_active.len() != nid {
             self.is_active.resize(nid, false);
