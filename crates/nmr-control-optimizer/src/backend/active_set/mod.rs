@@ -400,7 +400,9 @@ impl ActiveSetSolver {
         self.x_stale = false;
         if q == 0 {
             self.x[..n].copy_from_slice(&self.xunc[..n]);
-            self.yv[..n].fill(0.0);
+            if self.y_eligible {
+                self.yv[..n].fill(0.0);
+            }
             return;
         }
         for j in 0..q {
@@ -413,7 +415,10 @@ impl ActiveSetSolver {
         let w = &mut self.zv[..n];
         w.fill(0.0);
         gemv_acc(&self.qm, n, q, 1.0, &self.rv[..q], w);
-        self.yv[..n].copy_from_slice(w);
+        if self.y_eligible {
+            // (y for `enter_y_space`.)
+            self.yv[..n].copy_from_slice(w);
+        }
         solve_upper(&self.re, n, n, &self.re_inv[..n], w);
         for ((x, xu), wi) in self.x[..n].iter_mut().zip(&self.xunc[..n]).zip(w.iter()) {
             *x = xu + wi;
