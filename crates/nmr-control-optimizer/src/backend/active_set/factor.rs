@@ -782,6 +782,64 @@ fn null_space_upper_body<const LONG: bool>(
     kn
 }
 
+/// An orthonormal basis of the null space of an upper triangular R (n x n, leading dimension n) whose rows
+/// from `live` on are zero and whose leading live x live triangle R1 has every pivot above `tol`: the common
+/// case of a C with fewer rows than columns. Then R = [R1 R2; 0 0] has the null space spanned by the columns
+/// of [-R1^{-1} R2; I], k = n - live back substitutions with R1 and a Gram-Schmidt orthonormalisation,
+/// instead of [`null_space_upper`]'s reflections of all of R's rows (at 30 x 40: 133 000 instructions against
+/// about 20 000). Each column's substitution is backward stable, so R v is at rounding level against
+/// |R1| |v| as for the reflections, whatever R1's conditioning. Into `v` (n x k, column-major); `coef` and
+/// `scratch` (k) are work. Returns k, or None when R is not of that shape, or when a column of
+/// [-R1^{-1} R2; I] is so long (R1 ill-conditioned) that its orthonormalisation would lose digits: the
+/// caller then takes [`null_space_upper`].
+pub fn null_space_trapezoid(
+    r: &[f64],
+    n: usize,
+    live: usize,
+    tol: f64,
+    v: &mut [f64],
+    coef: &mut [f64],
+    scratch: &mut [f64],
+) -> Option<usize> {
+    /// The longest column of [-R1^{-1} R2; I] (against its unit part) that the orthonormalisation takes.
+    const MAX_GROWTH: f64 = 1e6;
+    if live == 0 || live >= n {
+        return None;
+    }
+    for i in 0..live {
+        if r[i * n + i].abs().partial_cmp(&tol) != Some(std::cmp::Ordering::Greater) {
+            return None;
+        }
+    }
+    for j in live..n {
+        if r[j * n + live..j * n + j + 1].iter().any(|&x| x != 0.0) {
+            return None;
+        }
+    }
+    let k = n - live;
+    for l in 0..k {
+        let (done, rest) = v.split_at_mut(l * n);
+        let w = &mut rest[..n];
+        let c = (live + l) * n;
+        for (o, x) in w[..live].iter_mut().zip(&r[c..c + live]) {
+            *o = -x;
+        }
+        solve_upper(r, n, live, &[], &mut w[..live]);
+        w[live..].fill(0.0);
+        w[live + l] = 1.0;
+        let (before, after) = super::kernels::orthogonalize(done, l, w, coef, scratch);
+        if !(before <= MAX_GROWTH && after >= 1.0 / MAX_GROWTH) {
+            // (Also a NaN.)
+            return None;
+        }
+        let inv = 1.0 / after;
+        for x in w.iter_mut() {
+            *x *= inv;
+        }
+    }
+    Some(k)
+}
+
 /// [`null_space_upper_body`] instantiated for the order n.
 #[inline(always)]
 fn null_space_upper_sized(
@@ -908,6 +966,100 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The null basis of a C with fewer rows than columns from R's leading triangle: the same space as the
+    /// reflections' basis, orthonormal, R V at rounding level; and the refusals that send the caller to
+    /// the reflections.
+    #[test]
+    fn null_space_of_a_trapezoid_matches_the_reflections() {
+        for (n, mc) in [
+            (2, 1),
+            (7, 6),
+            (13, 9),
+            (26, 20),
+            (40, 30),
+            (40, 20),
+            (40, 39),
+        ] {
+            let mut c = data(mc * n, (n * 13 + mc) as u64);
+            householder_qr(&mut c, mc, n, n);
+            let mut rr = vec![0.0; n * n];
+            for j in 0..n {
+                for i in 0..=j.min(mc - 1) {
+                    rr[j * n + i] = c[j * mc + i];
+                }
+            }
+            let rmax = (0..n)
+                .map(|j| norm2(&rr[j * n..j * n + j + 1]))
+                .fold(0.0, f64::max);
+            let tol = 1e-9 * rmax;
+            let (mut v1, mut v2) = (vec![0.0; n * n], vec![0.0; n * n]);
+            let (mut m, mut t) = (vec![0.0; n * n], vec![0.0; n]);
+            let (mut coef, mut scratch) = (vec![0.0; n], vec![0.0; n]);
+            let k1 = null_space_upper(&rr, n, tol, &mut m, &mut t, &mut v1);
+            let k2 = null_space_trapezoid(&rr, n, mc, tol, &mut v2, &mut coef, &mut scratch);
+            assert_eq!(Some(k1), k2, "nullity n={n} mc={mc}");
+            let k = k1;
+            assert_eq!(k, n - mc);
+            for a in 0..n {
+                for b in 0..n {
+                    // The same projector V V^T.
+                    let p1: f64 = (0..k).map(|l| v1[l * n + a] * v1[l * n + b]).sum();
+                    let p2: f64 = (0..k).map(|l| v2[l * n + a] * v2[l * n + b]).sum();
+                    assert!(
+                        (p1 - p2).abs() < 1e-12,
+                        "projector n={n} mc={mc}: {p1} vs {p2}"
+                    );
+                }
+            }
+            for l in 0..k {
+                for l2 in 0..k {
+                    let g: f64 = (0..n).map(|i| v2[l * n + i] * v2[l2 * n + i]).sum();
+                    let want = if l == l2 { 1.0 } else { 0.0 };
+                    assert!((g - want).abs() < 1e-14, "orthonormal n={n} mc={mc}");
+                }
+                for i in 0..mc {
+                    let rv: f64 = (i..n).map(|j| rr[j * n + i] * v2[l * n + j]).sum();
+                    let scale: f64 = (i..n).map(|j| (rr[j * n + i] * v2[l * n + j]).abs()).sum();
+                    assert!(
+                        rv.abs() <= 1e-14 * scale.max(rmax),
+                        "R v = 0, n={n} mc={mc}"
+                    );
+                }
+            }
+        }
+        // Refusals.
+        let (n, mc) = (7, 4);
+        let mut c = data(mc * n, 3);
+        householder_qr(&mut c, mc, n, n);
+        let mut rr = vec![0.0; n * n];
+        for j in 0..n {
+            for i in 0..=j.min(mc - 1) {
+                rr[j * n + i] = c[j * mc + i];
+            }
+        }
+        let (mut v, mut coef, mut scratch) = (vec![0.0; n * n], vec![0.0; n], vec![0.0; n]);
+        let mut try_r = |r: &[f64], live: usize| {
+            null_space_trapezoid(r, n, live, 1e-9, &mut v, &mut coef, &mut scratch)
+        };
+        assert_eq!(try_r(&rr, mc), Some(n - mc));
+        assert_eq!(try_r(&rr, n), None, "no zero rows");
+        assert_eq!(try_r(&rr, 0), None, "no triangle");
+        // A row past `live` that is not zero.
+        assert_eq!(try_r(&rr, mc - 1), None, "row mc - 1 is not zero");
+        // A pivot at the tolerance.
+        let mut small = rr.clone();
+        small[2 * n + 2] = 1e-9;
+        assert_eq!(try_r(&small, mc), None, "small pivot");
+        // An ill-conditioned triangle: [-R1^{-1} R2; I] too long.
+        let mut ill = rr.clone();
+        ill[3 * n + 3] = 1e-8;
+        ill[6 * n + 3] = 1.0;
+        assert_eq!(try_r(&ill, mc), None, "growth");
+        let mut nan = rr.clone();
+        nan[5 * n + 1] = f64::NAN;
+        assert_eq!(try_r(&nan, mc), None, "NaN");
     }
 
     #[test]

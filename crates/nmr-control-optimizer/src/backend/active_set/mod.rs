@@ -65,9 +65,9 @@ use crate::columns::{copy_col, copy_mat};
 use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
 
 use factor::{
-    add_rows, add_tikhonov, givens_qr, gram_cholesky, householder_qr, null_space_upper, qr_costs,
-    reciprocals, rotate_columns, row_supports, solve_upper, solve_upper_right,
-    solve_upper_transpose, solve_upper_transpose_from,
+    add_rows, add_tikhonov, givens_qr, gram_cholesky, householder_qr, null_space_trapezoid,
+    null_space_upper, qr_costs, reciprocals, rotate_columns, row_supports, solve_upper,
+    solve_upper_right, solve_upper_transpose, solve_upper_transpose_from,
 };
 use kernels::{axpy, dot, gemv_acc, gemv_t, givens, norm2, orthogonalize};
 
@@ -1250,7 +1250,17 @@ impl ActiveSetSolver {
     /// 3-4 small pivots for a null space of 2).
     #[inline(never)]
     fn null_basis(&mut self) -> usize {
+        let (n, mc) = (self.n, self.mc);
         let tol_r = self.dep_tol * self.r_max;
+        if mc < n {
+            // (R's rows from mc on are zero.)
+            let (coef, scratch) = self.tmp.split_at_mut(n);
+            if let Some(k) =
+                null_space_trapezoid(&self.r, n, mc, tol_r, &mut self.vnull, coef, scratch)
+            {
+                return k;
+            }
+        }
         null_space_upper(
             &self.r,
             self.n,
