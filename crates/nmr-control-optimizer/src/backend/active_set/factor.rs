@@ -1148,25 +1148,34 @@ mod tests {
                     }
                 }
             }
-            // Dense rows: R_e^T R_e = R^T R + scale^2 W W^T, dispatched and baseline alike.
+            // Dense rows: R_e^T R_e = R^T R + scale^2 W W^T, dispatched and baseline alike, for a full
+            // triangle and for one whose last third of rows is zero (a C with fewer rows than columns).
             let (k, scale) = (n.div_ceil(3), 0.5);
             let w = data(n * k, 5 * n as u64);
-            let (mut a1, mut a2) = (rsq.clone(), rsq.clone());
-            add_rows(&mut a1, n, &w, k, scale, &mut row, &mut rt);
-            add_rows_body(&mut a2, n, &w, k, scale, &mut row, &mut rt);
-            assert_eq!(a1, a2, "add_rows n={n}");
-            for a in 0..n {
-                for b in 0..n {
-                    let old: f64 = (0..n).map(|i| rsq[a * n + i] * rsq[b * n + i]).sum();
-                    let new: f64 = (0..n).map(|i| a1[a * n + i] * a1[b * n + i]).sum();
-                    let ww: f64 = (0..k).map(|l| w[l * n + a] * w[l * n + b]).sum();
-                    let want = old + scale * scale * ww;
-                    assert!(
-                        (new - want).abs() <= 1e-12 * (1.0 + want.abs()),
-                        "R_e^T R_e with rows, n={n}"
-                    );
-                    if a > b {
-                        assert_eq!(a1[b * n + a], 0.0, "upper triangular with rows, n={n}");
+            let mut trapezoid = rsq.clone();
+            for j in 0..n {
+                for i in n - n / 3..=j {
+                    trapezoid[j * n + i] = 0.0;
+                }
+            }
+            for rsq in [&rsq, &trapezoid] {
+                let (mut a1, mut a2) = (rsq.clone(), rsq.clone());
+                add_rows(&mut a1, n, &w, k, scale, &mut row, &mut rt);
+                add_rows_body(&mut a2, n, &w, k, scale, &mut row, &mut rt);
+                assert_eq!(a1, a2, "add_rows n={n}");
+                for a in 0..n {
+                    for b in 0..n {
+                        let old: f64 = (0..n).map(|i| rsq[a * n + i] * rsq[b * n + i]).sum();
+                        let new: f64 = (0..n).map(|i| a1[a * n + i] * a1[b * n + i]).sum();
+                        let ww: f64 = (0..k).map(|l| w[l * n + a] * w[l * n + b]).sum();
+                        let want = old + scale * scale * ww;
+                        assert!(
+                            (new - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                            "R_e^T R_e with rows, n={n}"
+                        );
+                        if a > b {
+                            assert_eq!(a1[b * n + a], 0.0, "upper triangular with rows, n={n}");
+                        }
                     }
                 }
             }
