@@ -81,6 +81,29 @@ fn max_dx(a: &Solution, b: &Solution) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// A rank-deficient C makes R_e conditioned 1e5 and worse, and the face's x, computed from the
+/// unconstrained optimum, carried errors of that order: this problem's active rows were met only to 1.8e-8
+/// of their norm before the refinement on the face (`refine_on_the_face`). Now the active rows of every
+/// rank-deficient problem of the generator are met to rounding (2 000 cases: 1.3e-15 at most).
+#[test]
+fn rank_deficient_faces_are_met_to_rounding() {
+    let mut seeds = vec![2826044933830666743u64, 2440873275565192184];
+    let mut r = Rng(0xface);
+    while seeds.len() < 40 {
+        let seed = r.next_u64();
+        if dense(seed).c.nrows() < dense(seed).num_vars() {
+            seeds.push(seed);
+        }
+    }
+    for seed in seeds {
+        let p = dense(seed);
+        let s = p.solve_with(&native()).unwrap();
+        assert_eq!(s.status, Status::Optimal, "seed {seed}");
+        let v = p.as_ref().max_violation(s.x.as_ref());
+        assert!(v < 1e-13, "seed {seed}: violation {v:e}");
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: 48,
@@ -116,9 +139,8 @@ proptest! {
         let y = p.solve_with(&native()).unwrap();
         let x = in_original_coordinates(&p).solve_with(&native()).unwrap();
         prop_assert_eq!(y.status, x.status);
-        // (Rank-deficient C: the proximal passes stop at a relative change of 1e-13 in R x, which leaves the
-        // minimum-norm x's null-space part accurate to about 1e-9 here.)
-        let (tol_obj, tol) = if p.c.nrows() >= p.num_vars() { (1e-12, 1e-10) } else { (1e-10, 1e-7) };
+        // (Rank-deficient C: R_e is conditioned 1e5 and worse; 2 000 cases agreed to 5.5e-12.)
+        let (tol_obj, tol) = if p.c.nrows() >= p.num_vars() { (1e-12, 1e-10) } else { (1e-10, 1e-9) };
         prop_assert!(rel(y.objective, x.objective) < tol_obj, "{} vs {}", y.objective, x.objective);
         prop_assert!(max_dx(&y, &x) < tol, "x differs by {} (C {} x {})", max_dx(&y, &x), p.c.nrows(), p.num_vars());
         prop_assert_eq!(&y.active_set, &x.active_set);

@@ -1146,6 +1146,57 @@ impl ActiveSetSolver {
         (num.sqrt(), rx.sqrt().max(g))
     }
 
+    /// One step of iterative refinement on the active face: with r = rhs_A - N_A^T x, the residual of the active
+    /// constraints at x, x += R_e^{-1} Q R_act^{-T} r and u += R_act^{-1} R_act^{-T} r, the correction of
+    /// smallest H_e-norm that makes N_A^T x = rhs_A and keeps H_e x - N_A u as it was. With a Tikhonov term
+    /// R_e is conditioned 1e5 and worse, and the face's x computed from the unconstrained optimum carries
+    /// errors of that size: on a 32-variable problem with 17 objective rows the active rows were met only
+    /// to 1.8e-8 of their norm, 1e-15 after one step.
+    fn refine_on_the_face(&mut self) {
+        let n = self.n;
+        let q = self.active.len();
+        if q == 0 {
+            return;
+        }
+        let ma = self.ma;
+        // Many active rows: A's rows by one column-major pass, not one strided dot product each.
+        let by_pass = 4 * q >= ma;
+        if by_pass {
+            residuals(
+                &self.acol,
+                &self.bvec[..ma],
+                &self.x[..n],
+                &mut self.ares[..ma],
+            );
+        }
+        let mut rmax: f64 = 0.0;
+        for j in 0..q {
+            let id = self.active[j];
+            let r = if by_pass && id < ma {
+                -self.ares[id]
+            } else {
+                self.rhs(id) - self.ndot(id, &self.x)
+            };
+            self.rv[j] = r;
+            rmax = rmax.max(r.abs());
+        }
+        if rmax == 0.0 || !rmax.is_finite() {
+            return;
+        }
+        solve_upper_transpose(&self.ra, n, q, &[], &mut self.rv);
+        let w = &mut self.zv[..n];
+        w.fill(0.0);
+        gemv_acc(&self.qm, n, q, 1.0, &self.rv[..q], w);
+        solve_upper(&self.re, n, n, &self.re_inv[..n], w);
+        axpy(1.0, &self.zv[..n], &mut self.x[..n]);
+        solve_upper(&self.ra, n, q, &[], &mut self.rv);
+        for j in 0..q {
+            let v = self.u[j] + self.rv[j];
+            // (An inequality's multiplier stays non-negative.)
+            self.u[j] = if j >= self.q_eq { v.max(0.0) } else { v };
+        }
+    }
+
     /// One complete solve of the problem held in the workspace (with fvec possibly replaced). Returns the
     /// outcome and whether a dependent equality was inconsistent.
     fn run(&mut self, rank_def: bool, use_warm: bool, out: &mut Solution) -> (Outcome, bool) {
@@ -1192,6 +1243,7 @@ impl ActiveSetSolver {
             self.zk[..n].copy_from_slice(&self.x[..n]);
         }
         if outcome == Outcome::Optimal && rank_def {
+            self.refine_on_the_face();
             self.min_norm_polish();
         }
         (outcome, false)
