@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{Rng, clarabel, kkt, mul, native};
+use common::{Rng, clarabel, mul, native, native_against_clarabel, rows_through};
 use faer::{Col, Mat};
 use nmr_control_optimizer::{Problem, Settings, Solution, Solver, Status};
 use proptest::prelude::*;
@@ -28,17 +28,7 @@ fn dense(seed: u64) -> Problem {
     let w = r.col(n, -3.0, 3.0);
     let c = r.mat(mc, n, -1.0, 1.0);
     let d = mul(&c, &Col::from_fn(n, |j| z0[j] + w[j]));
-    let a = r.mat(ma, n, -1.0, 1.0);
-    let az = mul(&a, &z0);
-    let b = Col::from_fn(ma, |i| {
-        if i % 3 == 0 {
-            az[i]
-        } else {
-            az[i] - 0.3 * (i as f64 + 1.0) / ma as f64
-        }
-    });
-    let e = r.mat(me, n, -1.0, 1.0);
-    let f = mul(&e, &z0);
+    let (a, b, e, f) = rows_through(&mut r, &z0, ma, me, 0.3);
     Problem::new(c, d)
         .with_inequalities(a, b)
         .with_equalities(e, f)
@@ -114,15 +104,8 @@ proptest! {
     #[test]
     fn native_satisfies_kkt_and_matches_clarabel(seed in any::<u64>()) {
         let p = dense(seed);
-        let s = p.solve_with(&native()).unwrap();
-        prop_assert_eq!(s.status, Status::Optimal);
-        if let Err(m) = kkt(&p, &s, 1e-8) {
-            return Err(TestCaseError::fail(format!("native: {m}")));
-        }
-        let c = p.solve_with(&clarabel()).unwrap();
+        let (s, c) = native_against_clarabel(&p, 1e-8).map_err(TestCaseError::fail)?;
         prop_assume!(c.status == Status::Optimal);
-        prop_assert!(rel(s.objective, c.objective) < 1e-6, "objective {} vs clarabel {}",
-            s.objective, c.objective);
         if p.c.nrows() >= p.num_vars() {
             // Full rank: one optimum.
             prop_assert!(max_dx(&s, &c) < 1e-4, "x differs from clarabel's by {}", max_dx(&s, &c));

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{Rng, clarabel, kkt, mul, native};
+use common::{Rng, clarabel, kkt, native, native_against_clarabel, rows_through};
 use faer::{Col, Mat};
 use nmr_control_optimizer::{Constraint, Problem, Solution, Solver, Status};
 use proptest::prelude::*;
@@ -20,17 +20,7 @@ fn feasible(seed: u64) -> Problem {
     let z0 = r.col(n, -1.0, 1.0);
     let c = r.mat(mc, n, -2.0, 2.0);
     let d = r.col(mc, -3.0, 3.0);
-    let a = r.mat(ma, n, -1.0, 1.0);
-    let az = mul(&a, &z0);
-    let b = Col::from_fn(ma, |i| {
-        if i % 3 == 0 {
-            az[i]
-        } else {
-            az[i] - 0.5 * (i as f64 + 1.0) / ma as f64
-        }
-    });
-    let e = r.mat(me, n, -1.0, 1.0);
-    let f = mul(&e, &z0);
+    let (a, b, e, f) = rows_through(&mut r, &z0, ma, me, 0.5);
     let mut lower = Col::full(n, f64::NEG_INFINITY);
     let mut upper = Col::full(n, f64::INFINITY);
     for j in 0..n {
@@ -215,17 +205,7 @@ proptest! {
 
     #[test]
     fn native_satisfies_kkt_and_matches_clarabel(seed in any::<u64>()) {
-        let p = feasible(seed);
-        let s = p.solve_with(&native()).unwrap();
-        prop_assert_eq!(s.status, Status::Optimal);
-        if let Err(m) = kkt(&p, &s, 1e-8) {
-            return Err(TestCaseError::fail(format!("native: {m}")));
-        }
-        let c = p.solve_with(&clarabel()).unwrap();
-        if c.status == Status::Optimal {
-            prop_assert!(rel(s.objective, c.objective) < 1e-6,
-                "objective {} vs clarabel {}", s.objective, c.objective);
-        }
+        native_against_clarabel(&feasible(seed), 1e-8).map_err(TestCaseError::fail)?;
     }
 
     #[test]

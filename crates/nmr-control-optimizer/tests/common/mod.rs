@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use faer::{Col, Mat};
-use nmr_control_optimizer::{BackendKind, Problem, Settings, Solution};
+use nmr_control_optimizer::{BackendKind, Problem, Settings, Solution, Status};
 
 /// splitmix64: a small deterministic generator (no dependency).
 pub struct Rng(pub u64);
@@ -166,4 +166,52 @@ pub fn kkt(p: &Problem, s: &Solution, tol: f64) -> Result<(), String> {
         return Err(format!("stationarity residual {worst:e} (scale {scale:e})"));
     }
     Ok(())
+}
+
+/// Solves p with the native backend, which must be optimal and satisfy the KKT conditions to `tol`, and with
+/// Clarabel; when Clarabel is optimal too the objectives must agree to 1e-6 relative. Returns (native,
+/// Clarabel).
+pub fn native_against_clarabel(p: &Problem, tol: f64) -> Result<(Solution, Solution), String> {
+    let s = p.solve_with(&native()).map_err(|e| e.to_string())?;
+    if s.status != Status::Optimal {
+        return Err(format!("native: status {:?}", s.status));
+    }
+    kkt(p, &s, tol).map_err(|m| format!("native: {m}"))?;
+    let c = p.solve_with(&clarabel()).map_err(|e| e.to_string())?;
+    if c.status == Status::Optimal {
+        let rel =
+            (s.objective - c.objective).abs() / (1.0 + s.objective.abs().max(c.objective.abs()));
+        if rel >= 1e-6 {
+            return Err(format!(
+                "objective {} vs clarabel {}",
+                s.objective, c.objective
+            ));
+        }
+    }
+    Ok((s, c))
+}
+
+/// Random constraints that z0 satisfies: ma inequality rows A z >= b (entries in [-1, 1]), every third
+/// active at z0 and row i slack by margin (i + 1) / ma otherwise, and me equality rows E z = f through z0.
+/// Returns (A, b, E, f).
+pub fn rows_through(
+    r: &mut Rng,
+    z0: &Col<f64>,
+    ma: usize,
+    me: usize,
+    margin: f64,
+) -> (Mat<f64>, Col<f64>, Mat<f64>, Col<f64>) {
+    let n = z0.nrows();
+    let a = r.mat(ma, n, -1.0, 1.0);
+    let az = mul(&a, z0);
+    let b = Col::from_fn(ma, |i| {
+        if i % 3 == 0 {
+            az[i]
+        } else {
+            az[i] - margin * (i as f64 + 1.0) / ma as f64
+        }
+    });
+    let e = r.mat(me, n, -1.0, 1.0);
+    let f = mul(&e, z0);
+    (a, b, e, f)
 }

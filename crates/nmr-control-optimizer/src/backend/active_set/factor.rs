@@ -916,6 +916,22 @@ mod tests {
         r
     }
 
+    /// R (n x n, column-major, zero below the diagonal and from row m on) of the Householder QR of the m x n
+    /// column-major c, and its largest column norm.
+    fn r_of_qr(mut c: Vec<f64>, m: usize, n: usize) -> (Vec<f64>, f64) {
+        householder_qr(&mut c, m, n, n);
+        let mut rr = vec![0.0; n * n];
+        for j in 0..n {
+            for i in 0..=j.min(m - 1) {
+                rr[j * n + i] = c[j * m + i];
+            }
+        }
+        let rmax = (0..n)
+            .map(|j| norm2(&rr[j * n..j * n + j + 1]))
+            .fold(0.0, f64::max);
+        (rr, rmax)
+    }
+
     #[test]
     fn null_space_of_a_rank_deficient_factor() {
         for (n, r, m) in [
@@ -935,16 +951,7 @@ mod tests {
                     c[j * m + i] = (0..r).map(|l| a[l * m + i] * b[j * r + l]).sum();
                 }
             }
-            householder_qr(&mut c, m, n, n);
-            let mut rr = vec![0.0; n * n];
-            for j in 0..n {
-                for i in 0..=j.min(m - 1) {
-                    rr[j * n + i] = c[j * m + i];
-                }
-            }
-            let rmax = (0..n)
-                .map(|j| norm2(&rr[j * n..j * n + j + 1]))
-                .fold(0.0, f64::max);
+            let (rr, rmax) = r_of_qr(c, m, n);
             let (mut m1, mut m2) = (vec![0.0; n * n], vec![0.0; n * n]);
             let (mut t1, mut t2) = (vec![0.0; n], vec![0.0; n]);
             let (mut v1, mut v2) = (vec![0.0; n * n], vec![0.0; n * n]);
@@ -982,17 +989,7 @@ mod tests {
             (40, 20),
             (40, 39),
         ] {
-            let mut c = data(mc * n, (n * 13 + mc) as u64);
-            householder_qr(&mut c, mc, n, n);
-            let mut rr = vec![0.0; n * n];
-            for j in 0..n {
-                for i in 0..=j.min(mc - 1) {
-                    rr[j * n + i] = c[j * mc + i];
-                }
-            }
-            let rmax = (0..n)
-                .map(|j| norm2(&rr[j * n..j * n + j + 1]))
-                .fold(0.0, f64::max);
+            let (rr, rmax) = r_of_qr(data(mc * n, (n * 13 + mc) as u64), mc, n);
             let tol = 1e-9 * rmax;
             let (mut v1, mut v2) = (vec![0.0; n * n], vec![0.0; n * n]);
             let (mut m, mut t) = (vec![0.0; n * n], vec![0.0; n]);
@@ -1031,14 +1028,7 @@ mod tests {
         }
         // Refusals.
         let (n, mc) = (7, 4);
-        let mut c = data(mc * n, 3);
-        householder_qr(&mut c, mc, n, n);
-        let mut rr = vec![0.0; n * n];
-        for j in 0..n {
-            for i in 0..=j.min(mc - 1) {
-                rr[j * n + i] = c[j * mc + i];
-            }
-        }
+        let (rr, _) = r_of_qr(data(mc * n, 3), mc, n);
         let (mut v, mut coef, mut scratch) = (vec![0.0; n * n], vec![0.0; n], vec![0.0; n]);
         let mut try_r = |r: &[f64], live: usize| {
             null_space_trapezoid(r, n, live, 1e-9, &mut v, &mut coef, &mut scratch)
