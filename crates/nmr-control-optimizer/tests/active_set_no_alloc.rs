@@ -40,16 +40,20 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// A deterministic pseudo-random problem: n variables, rank-deficient when `rank_def`, with inequalities,
-/// equalities and bounds, some of them active at the optimum.
-fn problem(n: usize, rank_def: bool, t: f64) -> Problem {
-    let mut seed = 12345u64;
-    let mut rnd = move || {
+/// Deterministic pseudo-random numbers in [-1, 1) from `seed` (a linear congruential generator's top bits).
+fn uniform_stream(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
         seed = seed
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    };
+    }
+}
+
+/// A deterministic pseudo-random problem: n variables, rank-deficient when `rank_def`, with inequalities,
+/// equalities and bounds, some of them active at the optimum.
+fn problem(n: usize, rank_def: bool, t: f64) -> Problem {
+    let mut rnd = uniform_stream(12345u64);
     let mc = if rank_def { n - 1 } else { n + 3 };
     let c = Mat::from_fn(mc, n, |_, _| rnd() * (1.0 + t));
     let d = Col::from_fn(mc, |_| 3.0 * rnd());
@@ -117,13 +121,7 @@ fn repeated_solves_do_not_allocate() {
 #[test]
 fn switching_the_factor_path_at_one_size_does_not_allocate() {
     let (n, mc) = (7, 13);
-    let mut seed = 777u64;
-    let mut rnd = move || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    };
+    let mut rnd = uniform_stream(777u64);
     let dense = Mat::from_fn(mc, n, |_, _| rnd());
     // Well conditioned and dense: the Gram path.
     let gram = dense.clone();
@@ -191,13 +189,7 @@ fn switching_the_factor_path_at_one_size_does_not_allocate() {
 #[test]
 fn moving_between_coordinate_systems_at_one_size_does_not_allocate() {
     for (n, mc) in [(40, 40), (40, 28)] {
-        let mut seed = 4242u64 + mc as u64;
-        let mut rnd = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut rnd = uniform_stream(4242 + mc as u64);
         let ma = 2 * n;
         let c = Mat::from_fn(mc, n, |_, _| rnd());
         let a = Mat::from_fn(ma, n, |_, _| rnd());

@@ -3,7 +3,7 @@
 
 use super::kernels::{
     LONG_COLUMNS, axpy, dot, dot2, dot4, dot4_sized, gemv_acc_body, givens, gram_rows, norm2,
-    rotate, simd_dispatch,
+    orthogonalize, rotate, simd_dispatch,
 };
 
 /// In-place Householder QR of the m x ncols column-major matrix `w` (leading dimension m). Reflections are
@@ -827,7 +827,7 @@ pub fn null_space_trapezoid(
         solve_upper(r, n, live, &[], &mut w[..live]);
         w[live..].fill(0.0);
         w[live + l] = 1.0;
-        let (before, after) = super::kernels::orthogonalize(done, l, w, coef, scratch);
+        let (before, after) = orthogonalize(done, l, w, coef, scratch);
         if !(before <= MAX_GROWTH && after >= 1.0 / MAX_GROWTH) {
             // (Also a NaN.)
             return None;

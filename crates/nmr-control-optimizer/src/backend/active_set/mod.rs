@@ -410,21 +410,32 @@ impl ActiveSetSolver {
             let b = self.rhs(id);
             self.rv[j] = b - self.ndot(id, &self.xunc);
         }
+        // x = xunc + R_e^{-1} Q R_act^{-T} rv; y (for `enter_y_space`) is Q R_act^{-T} rv.
+        self.face_step(self.y_eligible);
+        for ((x, xu), wi) in self.x[..n]
+            .iter_mut()
+            .zip(&self.xunc[..n])
+            .zip(&self.zv[..n])
+        {
+            *x = xu + wi;
+        }
+        self.u[..q].copy_from_slice(&self.rv[..q]);
+    }
+
+    /// The step on the active face for the active constraints' residuals r in rv[..q]: zv <- R_e^{-1} Q
+    /// R_act^{-T} r (the step of smallest H_e-norm with N_A^T zv = r) and rv <- R_act^{-1} R_act^{-T} r (the
+    /// multipliers' change, H_e zv = N_A rv); with `keep_y`, yv <- Q R_act^{-T} r (the step in y).
+    fn face_step(&mut self, keep_y: bool) {
+        let (n, q) = (self.n, self.active.len());
         solve_upper_transpose(&self.ra, n, q, &[], &mut self.rv);
-        // x = xunc + R_e^{-1} Q rv
         let w = &mut self.zv[..n];
         w.fill(0.0);
         gemv_acc(&self.qm, n, q, 1.0, &self.rv[..q], w);
-        if self.y_eligible {
-            // (y for `enter_y_space`.)
+        if keep_y {
             self.yv[..n].copy_from_slice(w);
         }
         solve_upper(&self.re, n, n, &self.re_inv[..n], w);
-        for ((x, xu), wi) in self.x[..n].iter_mut().zip(&self.xunc[..n]).zip(w.iter()) {
-            *x = xu + wi;
-        }
         solve_upper(&self.ra, n, q, &[], &mut self.rv);
-        self.u[..q].copy_from_slice(&self.rv[..q]);
     }
 
     /// solve_eqp, then drop negative inequality multipliers one at a time.
@@ -558,11 +569,7 @@ impl ActiveSetSolver {
     fn count_violated(&mut self) -> usize {
         let mut count = 0;
         for i in 0..self.ma {
-            let s = self.ares[i];
-            if s < 0.0
-                && !self.is_active[i]
-                && -s > self.feas_tol * (self.a_row_norm(i) + self.bvec[i].abs())
-            {
+            if !self.is_active[i] && self.row_broken(i) {
                 count += 1;
             }
         }
@@ -1183,13 +1190,8 @@ impl ActiveSetSolver {
         if rmax == 0.0 || !rmax.is_finite() {
             return;
         }
-        solve_upper_transpose(&self.ra, n, q, &[], &mut self.rv);
-        let w = &mut self.zv[..n];
-        w.fill(0.0);
-        gemv_acc(&self.qm, n, q, 1.0, &self.rv[..q], w);
-        solve_upper(&self.re, n, n, &self.re_inv[..n], w);
+        self.face_step(false);
         axpy(1.0, &self.zv[..n], &mut self.x[..n]);
-        solve_upper(&self.ra, n, q, &[], &mut self.rv);
         for j in 0..q {
             let v = self.u[j] + self.rv[j];
             // (An inequality's multiplier stays non-negative.)
@@ -1521,7 +1523,8 @@ impl ActiveSetSolver {
         false
     }
 
-    /// Whether row i is violated at the polish's candidate (ares = A x_mn - b), by the violation test.
+    /// Whether row i is violated by the residual in ares (the last scan's, or the polish's candidate's
+    /// A x_mn - b), by the violation test.
     fn row_broken(&mut self, i: usize) -> bool {
         let s = self.ares[i];
         s < 0.0 && -s > self.feas_tol * (self.a_row_norm(i) + self.bvec[i].abs())
