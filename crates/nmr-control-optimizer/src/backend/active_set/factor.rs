@@ -502,6 +502,24 @@ simd_dispatch! {
     pub fn solve_upper(r: &[f64], ld: usize, n: usize, inv: &[f64], x: &mut [f64]) => solve_upper_body
 }
 
+/// out += R (alpha v) for the upper triangular R (n x n, column-major, leading dimension n), by columns: column j
+/// adds (alpha v_j) R_{0..=j, j} to out[..=j], a contiguous update in vector lanes where a row-by-row product
+/// would walk R's rows with stride n. Entry i still sums its terms in the order j = i, i + 1, ...
+#[inline(always)]
+fn upper_times_acc_body(r: &[f64], n: usize, alpha: f64, v: &[f64], out: &mut [f64]) {
+    for j in 0..n {
+        let f = alpha * v[j];
+        for (o, rij) in out[..=j].iter_mut().zip(&r[j * n..j * n + j + 1]) {
+            *o += rij * f;
+        }
+    }
+}
+
+simd_dispatch! {
+    /// [`upper_times_acc_body`], compiled for the baseline and for AVX2.
+    pub fn upper_times_acc(r: &[f64], n: usize, alpha: f64, v: &[f64], out: &mut [f64]) => upper_times_acc_body
+}
+
 /// Solves M R = B in place for the m x n column-major M (leading dimension m; B on entry), R upper triangular
 /// n x n (column-major, leading dimension ld): row i of M is then R^{-T} applied to row i of B, for all m rows
 /// at once. Column j of M is (B_j - sum_{k<j} R_kj M_k) / R_jj, a column update of length m per solved column

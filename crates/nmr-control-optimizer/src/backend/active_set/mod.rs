@@ -67,7 +67,7 @@ use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
 use factor::{
     add_rows, add_tikhonov, givens_qr, gram_cholesky, householder_qr, null_space_trapezoid,
     null_space_upper, qr_costs, reciprocals, rotate_columns, row_supports, solve_upper,
-    solve_upper_right, solve_upper_transpose, solve_upper_transpose_from,
+    solve_upper_right, solve_upper_transpose, solve_upper_transpose_from, upper_times_acc,
 };
 use kernels::{axpy, dot, gemv_acc, gemv_t, givens, norm2, orthogonalize};
 
@@ -1115,13 +1115,8 @@ impl ActiveSetSolver {
             return;
         }
         // t = g - R zk
-        for i in 0..n {
-            let mut s = self.g[i];
-            for j in i..n {
-                s -= self.r[j * n + i] * self.zk[j];
-            }
-            self.tmp[i] = s;
-        }
+        self.tmp[..n].copy_from_slice(&self.g[..n]);
+        upper_times_acc(&self.r, n, -1.0, &self.zk[..n], &mut self.tmp[..n]);
         // v = R^T t
         for j in 0..n {
             self.tmp2[j] = dot(&self.r[j * n..j * n + j + 1], &self.tmp[..j + 1]);
@@ -1136,21 +1131,18 @@ impl ActiveSetSolver {
     /// ||R v|| for v = x - zk, and max(||R x||, ||g||).
     fn pass_change(&mut self) -> (f64, f64) {
         let n = self.n;
-        let mut num = 0.0;
-        let mut rx = 0.0;
-        for i in 0..n {
-            let mut a = 0.0;
-            let mut b = 0.0;
-            for j in i..n {
-                let rij = self.r[j * n + i];
-                a += rij * (self.x[j] - self.zk[j]);
-                b += rij * self.x[j];
-            }
-            num += a * a;
-            rx += b * b;
+        // (zv and tmp2 are free here: after the iterations, and in the polish's project_once, which holds tmp.)
+        for ((d, x), z) in self.zv[..n].iter_mut().zip(&self.x[..n]).zip(&self.zk[..n]) {
+            *d = x - z;
         }
+        self.tmp2[..n].fill(0.0);
+        upper_times_acc(&self.r, n, 1.0, &self.zv[..n], &mut self.tmp2[..n]);
+        let num = norm2(&self.tmp2[..n]);
+        self.tmp2[..n].fill(0.0);
+        upper_times_acc(&self.r, n, 1.0, &self.x[..n], &mut self.tmp2[..n]);
+        let rx = norm2(&self.tmp2[..n]);
         let g = norm2(&self.g[..n]);
-        (num.sqrt(), rx.sqrt().max(g))
+        (num, rx.max(g))
     }
 
     /// One step of iterative refinement on the active face: with r = rhs_A - N_A^T x, the residual of the active
