@@ -677,18 +677,19 @@ fn rotate_rows_in(
     }
     // Rotations combine rows, so they run on R's transpose (row-major R): each rotation is then two contiguous
     // slices, in vector lanes, instead of two strided walks down R's columns. The arithmetic is the same.
-    for j in 0..n {
-        for i in 0..=j {
-            rt[i * n + j] = r[j * n + i];
+    // (Row i of rt against column j of r, zipped: no index arithmetic or bounds check per entry.)
+    for (j, col) in r[..n * n].chunks_exact(n).enumerate() {
+        for (rt_row, v) in rt[..n * n].chunks_exact_mut(n).zip(&col[..=j]) {
+            rt_row[j] = *v;
         }
     }
     for l in 0..count {
         let from = fill(l, row);
         rotate_row_in::<true>(rt, n, row, from);
     }
-    for j in 0..n {
-        for i in 0..=j {
-            r[j * n + i] = rt[i * n + j];
+    for (j, col) in r[..n * n].chunks_exact_mut(n).enumerate() {
+        for (v, rt_row) in col[..=j].iter_mut().zip(rt[..n * n].chunks_exact(n)) {
+            *v = rt_row[j];
         }
     }
 }
