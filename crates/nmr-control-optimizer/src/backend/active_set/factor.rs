@@ -952,6 +952,31 @@ mod tests {
     }
 
     #[test]
+    fn upper_times_acc_sums_each_entry_in_row_order() {
+        // out += R (alpha v) by columns gives, entry by entry, the bits of the row-by-row sum that starts
+        // from out and adds r_ij (alpha v_j) for j = i, i + 1, ... (the order the passes' old loops used); the
+        // baseline and AVX2 versions agree bit for bit.
+        for n in [0, 1, 3, 4, 7, 13, 26, 40] {
+            let r = upper(n, n, 31 + n as u64);
+            let v = data(n, 5);
+            let out0 = data(n, 9);
+            for alpha in [1.0, -1.0, 0.5] {
+                let (mut o1, mut o2) = (out0.clone(), out0.clone());
+                upper_times_acc(&r, n, alpha, &v, &mut o1);
+                upper_times_acc_body(&r, n, alpha, &v, &mut o2);
+                assert_eq!(o1, o2, "upper_times_acc n={n}");
+                for i in 0..n {
+                    let mut s = out0[i];
+                    for j in i..n {
+                        s += r[j * n + i] * (alpha * v[j]);
+                    }
+                    assert_eq!(o1[i], s, "entry {i}, n={n}, alpha={alpha}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn null_space_of_a_rank_deficient_factor() {
         for (n, r, m) in [
             (2, 1, 2),
