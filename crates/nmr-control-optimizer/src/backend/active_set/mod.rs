@@ -69,7 +69,7 @@ use factor::{
     null_space_upper, qr_costs, reciprocals, rotate_columns, row_supports, solve_upper,
     solve_upper_right, solve_upper_transpose, solve_upper_transpose_from, upper_times_acc,
 };
-use kernels::{axpy, dot, gemv_acc, gemv_t, givens, norm2, orthogonalize};
+use kernels::{LONG_COLUMNS, axpy, dot, gemv_acc, gemv_t, givens, norm2, orthogonalize};
 
 /// Relative size of the Tikhonov term for a rank-deficient C (times max R_ii^2).
 const TIKHONOV: f64 = 1e-10;
@@ -1131,7 +1131,25 @@ impl ActiveSetSolver {
     /// ||R v|| for v = x - zk, and max(||R x||, ||g||).
     fn pass_change(&mut self) -> (f64, f64) {
         let n = self.n;
-        // (zv and tmp2 are free here: after the iterations, and in the polish's project_once, which holds tmp.)
+        if n < LONG_COLUMNS {
+            // Short rows: both products in one walk of R's rows costs less than two column passes and their
+            // set-up (n = 7: 672 instructions against 1 037).
+            let (mut num, mut rx) = (0.0, 0.0);
+            for i in 0..n {
+                let (mut a, mut b) = (0.0, 0.0);
+                for j in i..n {
+                    let rij = self.r[j * n + i];
+                    a += rij * (self.x[j] - self.zk[j]);
+                    b += rij * self.x[j];
+                }
+                num += a * a;
+                rx += b * b;
+            }
+            return (num.sqrt(), rx.sqrt().max(norm2(&self.g[..n])));
+        }
+        // Long rows: by contiguous column updates (n = 40: 2 000 instructions against 15 000 for the walk
+        // with stride n). (zv and tmp2 are free here: after the iterations, and in the polish's
+        // project_once, which holds tmp.)
         for ((d, x), z) in self.zv[..n].iter_mut().zip(&self.x[..n]).zip(&self.zk[..n]) {
             *d = x - z;
         }
@@ -1141,8 +1159,7 @@ impl ActiveSetSolver {
         self.tmp2[..n].fill(0.0);
         upper_times_acc(&self.r, n, 1.0, &self.x[..n], &mut self.tmp2[..n]);
         let rx = norm2(&self.tmp2[..n]);
-        let g = norm2(&self.g[..n]);
-        (num, rx.max(g))
+        (num, rx.max(norm2(&self.g[..n])))
     }
 
     /// One step of iterative refinement on the active face: with r = rhs_A - N_A^T x, the residual of the active
