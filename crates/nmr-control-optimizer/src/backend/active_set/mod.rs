@@ -159,8 +159,11 @@ pub struct ActiveSetSolver {
     zy: Vec<f64>,
     d2: f64,
     dm: f64,
-    /// R_act (n x n, column-major, the leading q x q used).
+    /// R_act (n x n, column-major, the leading q x q used), and the reciprocals of its diagonal: the
+    /// triangular solves with R_act (one per iteration) then multiply instead of dividing, which shortens
+    /// their chain of dependent operations (a division's latency is several multiplications').
     ra: Vec<f64>,
+    ra_inv: Vec<f64>,
     /// A column-major (ma x n, as the caller stores it, so the copy is a memcpy) and b.
     acol: Vec<f64>,
     bvec: Vec<f64>,
@@ -358,6 +361,7 @@ impl ActiveSetSolver {
         set_unit_column(&mut self.qm, q, &self.zy[..n], self.d2);
         self.ra[q * n..q * n + q].copy_from_slice(&self.dv[..q]);
         self.ra[q * n + q] = self.d2;
+        self.ra_inv[q] = 1.0 / self.d2;
         self.active.push(id);
         self.is_active[id] = true;
     }
@@ -390,6 +394,10 @@ impl ActiveSetSolver {
                 self.ra[k * n + j + 1] = c * y - s * x;
             }
             rotate_columns(&mut self.qm, n, j, j + 1, c, s);
+        }
+        for j in l..q - 1 {
+            let d = self.ra[j * n + j];
+            self.ra_inv[j] = if d != 0.0 { 1.0 / d } else { 0.0 };
         }
     }
 
@@ -427,7 +435,7 @@ impl ActiveSetSolver {
     /// multipliers' change, H_e zv = N_A rv); with `keep_y`, yv <- Q R_act^{-T} r (the step in y).
     fn face_step(&mut self, keep_y: bool) {
         let (n, q) = (self.n, self.active.len());
-        solve_upper_transpose(&self.ra, n, q, &[], &mut self.rv);
+        solve_upper_transpose(&self.ra, n, q, &self.ra_inv[..q], &mut self.rv);
         let w = &mut self.zv[..n];
         w.fill(0.0);
         gemv_acc(&self.qm, n, q, 1.0, &self.rv[..q], w);
@@ -435,7 +443,7 @@ impl ActiveSetSolver {
             self.yv[..n].copy_from_slice(w);
         }
         solve_upper(&self.re, n, n, &self.re_inv[..n], w);
-        solve_upper(&self.ra, n, q, &[], &mut self.rv);
+        solve_upper(&self.ra, n, q, &self.ra_inv[..q], &mut self.rv);
     }
 
     /// solve_eqp, then drop negative inequality multipliers one at a time.
@@ -639,7 +647,7 @@ impl ActiveSetSolver {
                 let (mut dependent, d2) = self.dv_dependent();
                 // r = R_act^{-1} d1
                 self.rv[..q].copy_from_slice(&self.dv[..q]);
-                solve_upper(&self.ra, n, q, &[], &mut self.rv);
+                solve_upper(&self.ra, n, q, &self.ra_inv[..q], &mut self.rv);
                 let mut t1 = f64::INFINITY;
                 let mut l = usize::MAX;
                 for j in self.q_eq..q {
@@ -928,6 +936,7 @@ impl ActiveSetSolver {
         reciprocals(&self.re, n, n, &mut self.re_inv);
         grow(&mut self.qm, n * n);
         grow(&mut self.ra, n * n);
+        grow(&mut self.ra_inv, n);
 
         grow(&mut self.acol, ma * n);
         grow(&mut self.bvec, ma);
@@ -1059,7 +1068,7 @@ impl ActiveSetSolver {
             if dep {
                 let q = self.active.len();
                 self.rv[..q].copy_from_slice(&self.dv[..q]);
-                solve_upper(&self.ra, n, q, &[], &mut self.rv);
+                solve_upper(&self.ra, n, q, &self.ra_inv[..q], &mut self.rv);
                 let mut comb = 0.0;
                 let mut scale = self.fvec[i].abs() + self.enorm[i];
                 for j in 0..q {
