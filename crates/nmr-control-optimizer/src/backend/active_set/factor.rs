@@ -507,18 +507,6 @@ simd_dispatch! {
 /// would walk R's rows with stride n. Entry i still sums its terms in the order j = i, i + 1, ...
 #[inline(always)]
 fn upper_times_acc_body(r: &[f64], n: usize, alpha: f64, v: &[f64], out: &mut [f64]) {
-    if n < LONG_COLUMNS {
-        // Short rows: entry by entry (the same terms in the same order, so the same bits), without the set-up
-        // of a short column update per column.
-        for (i, o) in out[..n].iter_mut().enumerate() {
-            let mut s = *o;
-            for j in i..n {
-                s += r[j * n + i] * (alpha * v[j]);
-            }
-            *o = s;
-        }
-        return;
-    }
     for j in 0..n {
         let f = alpha * v[j];
         for (o, rij) in out[..=j].iter_mut().zip(&r[j * n..j * n + j + 1]) {
