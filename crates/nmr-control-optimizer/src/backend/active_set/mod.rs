@@ -534,9 +534,11 @@ impl ActiveSetSolver {
             if s < 0.0 && !self.is_active[i] {
                 let nrm = self.a_row_norm(i);
                 if -s > self.feas_tol * (nrm + self.bvec[i].abs()) {
-                    let v = if nrm > 0.0 { -s / nrm } else { -s };
-                    if v > worst && (!SKIP_ACCEPTED || !self.is_accepted(i)) {
-                        worst = v;
+                    // -s / nrm > worst, tested as -s > worst nrm: a division only for a new worst row,
+                    // not for every violated one (a dense scan finds dozens).
+                    let nrm1 = if nrm > 0.0 { nrm } else { 1.0 };
+                    if -s > worst * nrm1 && (!SKIP_ACCEPTED || !self.is_accepted(i)) {
+                        worst = -s / nrm1;
                         best = Some((i, s));
                     }
                 }
