@@ -65,14 +65,8 @@ fn householder_qr_body<const LONG: bool>(w: &mut [f64], m: usize, ncols: usize, 
                 &mut d[k..k + last],
             );
             let [s0, s1, s2, s3] = dot4_sized::<LONG>(v, c0, c1, c2, c3);
-            let (t0, t1, t2, t3) = (scale * s0, scale * s1, scale * s2, scale * s3);
-            for i in 0..last {
-                let vi = v[i];
-                c0[i] -= t0 * vi;
-                c1[i] -= t1 * vi;
-                c2[i] -= t2 * vi;
-                c3[i] -= t3 * vi;
-            }
+            let t = [scale * s0, scale * s1, scale * s2, scale * s3];
+            sub_scaled4(v, t, c0, c1, c2, c3);
             j += 4;
         }
         while j + 1 < rest {
@@ -96,6 +90,29 @@ fn householder_qr_body<const LONG: bool>(w: &mut [f64], m: usize, ncols: usize, 
         }
         // R_kk; the entries below it keep the reflector (scratch: R is read from the upper triangle only).
         col[0] = beta;
+    }
+}
+
+/// c_k <- c_k - t_k v for four columns. A function of its own so that its slices arrive as distinct
+/// arguments: written inline, where v and the c_k are all cut from one matrix, the compiler could not tell
+/// that they do not overlap and tested it at run time (about 80 instructions per call at n = 40).
+#[inline(always)]
+fn sub_scaled4(
+    v: &[f64],
+    t: [f64; 4],
+    c0: &mut [f64],
+    c1: &mut [f64],
+    c2: &mut [f64],
+    c3: &mut [f64],
+) {
+    let n = v.len();
+    let (c0, c1, c2, c3) = (&mut c0[..n], &mut c1[..n], &mut c2[..n], &mut c3[..n]);
+    for i in 0..n {
+        let vi = v[i];
+        c0[i] -= t[0] * vi;
+        c1[i] -= t[1] * vi;
+        c2[i] -= t[2] * vi;
+        c3[i] -= t[3] * vi;
     }
 }
 
