@@ -921,17 +921,18 @@ impl ActiveSetSolver {
             self.k_null = self.null_basis();
             if self.k_null > 0 {
                 let k = self.k_null;
+                // (nb, n x n, is free after null_basis: the rows' scratch.)
                 add_rows(
                     &mut self.re,
                     n,
                     &self.vnull,
                     k,
                     eps.sqrt(),
-                    &mut self.tmp,
+                    &mut self.nb,
                     &mut self.rr,
                 );
             } else {
-                add_tikhonov(&mut self.re, n, eps, &mut self.tmp, &mut self.rr);
+                add_tikhonov(&mut self.re, n, eps, &mut self.nb, &mut self.rr);
             }
         }
         grow(&mut self.re_inv, n);
