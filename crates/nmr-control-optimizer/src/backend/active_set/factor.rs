@@ -880,16 +880,29 @@ pub fn null_space_trapezoid(
         }
     }
     let k = n - live;
+    // The k columns of -R1^{-1} R2 by one back substitution for all of them: at each pivot the k
+    // substitutions take one step each, independent of one another, where k solves in turn would each be one
+    // chain of dependent divisions.
     for l in 0..k {
-        let (done, rest) = v.split_at_mut(l * n);
-        let w = &mut rest[..n];
+        let w = &mut v[l * n..l * n + n];
         let c = (live + l) * n;
         for (o, x) in w[..live].iter_mut().zip(&r[c..c + live]) {
             *o = -x;
         }
-        solve_upper(r, n, live, &[], &mut w[..live]);
         w[live..].fill(0.0);
         w[live + l] = 1.0;
+    }
+    for j in (0..live).rev() {
+        let (rj, piv) = (&r[j * n..j * n + j], r[j * n + j]);
+        for w in v[..k * n].chunks_exact_mut(n) {
+            let xj = w[j] / piv;
+            w[j] = xj;
+            axpy(-xj, rj, &mut w[..j]);
+        }
+    }
+    for l in 0..k {
+        let (done, rest) = v.split_at_mut(l * n);
+        let w = &mut rest[..n];
         let (before, after) = orthogonalize(done, l, w, coef, scratch);
         if !(before <= MAX_GROWTH && after >= 1.0 / MAX_GROWTH) {
             // (Also a NaN.)
