@@ -68,19 +68,21 @@ impl Solution {
     /// Resizes every part for a problem of the given size (no allocation when the size is unchanged or smaller
     /// than before) and clears them.
     pub fn reset(&mut self, num_vars: usize, inequality_rows: usize, equality_rows: usize) {
+        /// Zeroes v at length len, resizing only when the length changes (the steady cycle's case costs a
+        /// comparison, not a call into faer's resize).
+        fn zeroed(v: &mut Col<f64>, len: usize) {
+            if v.nrows() != len {
+                v.resize_with(len, |_| 0.0);
+            }
+            v.fill(0.0);
+        }
         self.status = Status::Optimal;
-        self.x.resize_with(num_vars, |_| 0.0);
-        self.x.fill(0.0);
+        zeroed(&mut self.x, num_vars);
         self.objective = 0.0;
         self.iterations = 0;
-        self.inequality_multipliers
-            .resize_with(inequality_rows, |_| 0.0);
-        self.inequality_multipliers.fill(0.0);
-        self.equality_multipliers
-            .resize_with(equality_rows, |_| 0.0);
-        self.equality_multipliers.fill(0.0);
-        self.bound_multipliers.resize_with(num_vars, |_| 0.0);
-        self.bound_multipliers.fill(0.0);
+        zeroed(&mut self.inequality_multipliers, inequality_rows);
+        zeroed(&mut self.equality_multipliers, equality_rows);
+        zeroed(&mut self.bound_multipliers, num_vars);
         self.active_set.clear();
         self.conflicting.clear();
         let cap = inequality_rows + equality_rows + 2 * num_vars;
