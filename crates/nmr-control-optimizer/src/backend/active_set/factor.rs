@@ -678,8 +678,8 @@ fn add_rows_body(
 /// done first. Taken row after row, every rotation waits on the one before it (a root and a division in
 /// each), and the next row's independent ones lie too far ahead for the processor to start them. So a large
 /// R goes by anti-diagonals k + l = d instead, whose rotations are independent: the same rotations on the same
-/// operands in an order that respects those dependencies, hence the same bits, in about a third of the time
-/// at n = 40 (7.9 -> 2.6 us for 10 rows; the instructions are the same).
+/// operands in an order that respects those dependencies, hence the same bits. At n = 40 with 10 rows
+/// (random_max_1) that took 7.9 -> 5.9 us, for about 22 000 more instructions of loop overhead.
 #[inline(always)]
 fn rotate_rows_in(
     r: &mut [f64],
@@ -850,7 +850,7 @@ fn null_space_upper_body<const LONG: bool>(
 /// case of a C with fewer rows than columns. Then R = [R1 R2; 0 0] has the null space spanned by the columns
 /// of [-R1^{-1} R2; I], k = n - live back substitutions with R1 and a Gram-Schmidt orthonormalisation,
 /// instead of [`null_space_upper`]'s reflections of all of R's rows (at 30 x 40: 133 000 instructions against
-/// about 20 000). Each column's substitution is backward stable, so R v is at rounding level against
+/// 38 000, the orthonormalisation included). Each column's substitution is backward stable, so R v is at rounding level against
 /// |R1| |v| as for the reflections, whatever R1's conditioning. Into `v` (n x k, column-major); `coef` and
 /// `scratch` (k) are work. Returns k, or None when R is not of that shape, or when a column of
 /// [-R1^{-1} R2; I] is so long (R1 ill-conditioned) that its orthonormalisation would lose digits: the
@@ -1000,6 +1000,15 @@ mod tests {
             .map(|j| norm2(&rr[j * n..j * n + j + 1]))
             .fold(0.0, f64::max);
         (rr, rmax)
+    }
+
+    /// R with the rows rotated in one at a time, in order (the reference for `rotate_rows_in`'s order).
+    fn rotated_one_by_one(r: &[f64], n: usize, rows: impl Iterator<Item = Vec<f64>>) -> Vec<f64> {
+        let mut r = r.to_vec();
+        for mut row in rows {
+            rotate_row_in_place(&mut r, n, &mut row);
+        }
+        r
     }
 
     #[test]
@@ -1221,12 +1230,15 @@ mod tests {
             assert_eq!(e1, e2, "add_tikhonov n={n}");
             // The anti-diagonal order of a large R does the row-by-row order's rotations on the same operands:
             // the same bits as rotating the rows in one at a time.
-            let mut e3 = rsq.clone();
-            for j in 0..n {
-                let mut row = vec![0.0; n];
-                row[j] = eps.sqrt();
-                rotate_row_in_place(&mut e3, n, &mut row);
-            }
+            let e3 = rotated_one_by_one(
+                &rsq,
+                n,
+                (0..n).map(|j| {
+                    let mut row = vec![0.0; n];
+                    row[j] = eps.sqrt();
+                    row
+                }),
+            );
             assert_eq!(e1, e3, "add_tikhonov in rotation order, n={n}");
             for a in 0..n {
                 for b in 0..n {
@@ -1257,11 +1269,11 @@ mod tests {
                 add_rows(&mut a1, n, &w, k, scale, &mut rows, &mut rt);
                 add_rows_body(&mut a2, n, &w, k, scale, &mut rows, &mut rt);
                 assert_eq!(a1, a2, "add_rows n={n}");
-                let mut a3 = rsq.clone();
-                for l in 0..k {
-                    let mut row: Vec<f64> = w[l * n..l * n + n].iter().map(|v| scale * v).collect();
-                    rotate_row_in_place(&mut a3, n, &mut row);
-                }
+                let a3 = rotated_one_by_one(
+                    rsq,
+                    n,
+                    (0..k).map(|l| w[l * n..l * n + n].iter().map(|v| scale * v).collect()),
+                );
                 assert_eq!(a1, a3, "add_rows in rotation order, n={n}");
                 for a in 0..n {
                     for b in 0..n {

@@ -395,10 +395,7 @@ impl ActiveSetSolver {
             }
             rotate_columns(&mut self.qm, n, j, j + 1, c, s);
         }
-        for j in l..q - 1 {
-            let d = self.ra[j * n + j];
-            self.ra_inv[j] = if d != 0.0 { 1.0 / d } else { 0.0 };
-        }
+        reciprocals(&self.ra, n, q - 1, &mut self.ra_inv);
     }
 
     /// x and u from the current factor: the optimum subject to the active constraints held as equalities.
