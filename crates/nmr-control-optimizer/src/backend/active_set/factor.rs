@@ -2,8 +2,8 @@
 //! rotations that keep the active set's factors up to date.
 
 use super::kernels::{
-    LONG_COLUMNS, axpy, dot, dot2, dot4, dot4_sized, gemv_acc_body, givens, gram_rows, norm2,
-    orthogonalize, rotate, simd_dispatch,
+    LONG_COLUMNS, SAFE_SQ_MAX, SAFE_SQ_MIN, axpy, dot, dot2, dot4, dot4_sized, gemv_acc_body,
+    givens, gram_rows, norm2, orthogonalize, rotate, simd_dispatch,
 };
 
 /// In-place Householder QR of the m x ncols column-major matrix `w` (leading dimension m). Reflections are
@@ -652,8 +652,12 @@ fn add_tikhonov_body(r: &mut [f64], n: usize, eps: f64, rows: &mut [f64], rt: &m
 }
 
 /// Adds the rows scale w_l^T, for the k columns w_l of the column-major n x k `w`, to the upper triangular R
-/// (n x n, leading dimension n) by rotations: on return R^T R is the old R^T R + scale^2 W W^T. `rows`
-/// (k x n) and `rt` (n x n) are scratch.
+/// (n x n, leading dimension n): on return R^T R is the old R^T R + scale^2 W W^T. `rows` (k x n), `rt`
+/// (n x n) and `s` (n) are scratch.
+///
+/// A small R takes the rows in by rotations ([`rotate_rows_in`]). A large one by one Householder reflection
+/// per pivot of the stacked [R; scale W^T] ([`reflect_rows_in`]): k + 1 long vector updates per pivot in place
+/// of k rotations, each of which waits on a root and a division.
 #[inline(always)]
 fn add_rows_body(
     r: &mut [f64],
@@ -663,12 +667,163 @@ fn add_rows_body(
     scale: f64,
     rows: &mut [f64],
     rt: &mut [f64],
+    s: &mut [f64],
 ) {
-    rotate_rows_in(r, n, k, rows, rt, |l, row| {
+    let fill = |l: usize, row: &mut [f64]| {
         for (o, v) in row.iter_mut().zip(&w[l * n..l * n + n]) {
             *o = scale * v;
         }
-    });
+    };
+    if n < BLOCKED_MIN {
+        rotate_rows_in(r, n, k, rows, rt, fill);
+    } else {
+        reflect_rows_in(r, n, k, rows, rt, s, fill);
+    }
+}
+
+/// R (n x n upper triangular, column-major, ld n) into `rt` as its transpose (row-major R): row operations on
+/// R are then contiguous slices.
+#[inline(always)]
+fn transpose_upper_into(r: &[f64], n: usize, rt: &mut [f64]) {
+    // (Row i of rt against column j of r, zipped: no index arithmetic or bounds check per entry.)
+    for (j, col) in r[..n * n].chunks_exact(n).enumerate() {
+        for (rt_row, v) in rt[..n * n].chunks_exact_mut(n).zip(&col[..=j]) {
+            rt_row[j] = *v;
+        }
+    }
+}
+
+/// The columns c..c+W of [`reflect_rows_in`]'s pivot j, their s in registers.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn reflect_block<const W: usize>(
+    rt: &mut [f64],
+    rows: &mut [f64],
+    n: usize,
+    j: usize,
+    c: usize,
+    vt: &[f64],
+    v0: f64,
+    t: f64,
+) {
+    let mut acc = [0.0; W];
+    let rj = &mut rt[j * n + c..j * n + c + W];
+    for (a, x) in acc.iter_mut().zip(rj.iter()) {
+        *a = v0 * x;
+    }
+    for (v, row) in vt.iter().zip(rows.chunks_exact(n)) {
+        for (a, x) in acc.iter_mut().zip(&row[c..c + W]) {
+            *a += v * x;
+        }
+    }
+    for a in &mut acc {
+        *a *= t;
+    }
+    for (x, a) in rj.iter_mut().zip(&acc) {
+        *x -= v0 * a;
+    }
+    for (v, row) in vt.iter().zip(rows.chunks_exact_mut(n)) {
+        for (x, a) in row[c..c + W].iter_mut().zip(&acc) {
+            *x -= v * a;
+        }
+    }
+}
+
+/// The inverse of [`transpose_upper_into`]: R's upper triangle back from `rt`.
+#[inline(always)]
+fn transpose_upper_from(rt: &[f64], n: usize, r: &mut [f64]) {
+    for (j, col) in r[..n * n].chunks_exact_mut(n).enumerate() {
+        for (v, rt_row) in col[..=j].iter_mut().zip(rt[..n * n].chunks_exact(n)) {
+            *v = rt_row[j];
+        }
+    }
+}
+
+/// Folds `count` rows into the upper triangular R (n x n, ld n) by Householder reflections of the stacked
+/// [R; B], B the rows (`fill(l, row)` writes row l, n entries, into `rows`, count x n); `s` (n) is scratch.
+///
+/// At pivot j the reflection H = I - t v v^T maps x = [R_jj; B_0j .. B_(count-1)j] to [||x||; 0] (v = x -
+/// ||x|| e_0, its head computed as -sigma / (x_0 + ||x||) when x_0 > 0 so that nothing cancels, which also
+/// keeps the diagonal non-negative, as the rotations do), and is applied to the columns after j: s = v_0
+/// R_j,(j+1..) + sum_l B_lj B_l,(j+1..), then R_j,(j+1..) -= t v_0 s and B_l,(j+1..) -= t B_lj s: 2 (count + 1)
+/// vector updates along the rows, on R's transpose `rt` and the row-major B. Against rotating the rows in
+/// (count rotations per pivot, each with a root and a division the next one waits on), the same work is long
+/// independent vector operations: timed inside a cold solve, 6.9 -> 3.4 us at n = 40 with 10 rows (random_max_1) and
+/// 12.3 -> 6.3 us with 20 (random_max_2); 90 000 -> 57 000 instructions on the first.
+#[inline(always)]
+fn reflect_rows_in(
+    r: &mut [f64],
+    n: usize,
+    count: usize,
+    rows: &mut [f64],
+    rt: &mut [f64],
+    s: &mut [f64],
+    mut fill: impl FnMut(usize, &mut [f64]),
+) {
+    transpose_upper_into(r, n, rt);
+    let rows = &mut rows[..count * n];
+    for (l, row) in rows.chunks_exact_mut(n).enumerate() {
+        fill(l, row);
+    }
+    for j in 0..n {
+        // The scale of x, against over- and underflow of its squares (1 when they are safe).
+        let x0 = rt[j * n + j];
+        let mut sigma = 0.0;
+        for row in rows.chunks_exact(n) {
+            sigma += row[j] * row[j];
+        }
+        if sigma == 0.0 {
+            // Nothing to fold in at this pivot.
+            continue;
+        }
+        let ss = x0 * x0 + sigma;
+        let m = if (SAFE_SQ_MIN..=SAFE_SQ_MAX).contains(&ss) {
+            1.0
+        } else {
+            let mut m = x0.abs();
+            for row in rows.chunks_exact(n) {
+                m = m.max(row[j].abs());
+            }
+            if m == 0.0 || !m.is_finite() {
+                // (Non-finite data: the caller's finiteness check reports it.)
+                continue;
+            }
+            m
+        };
+        let inv_m = 1.0 / m;
+        let x0 = x0 * inv_m;
+        if m != 1.0 {
+            sigma = 0.0;
+            for row in rows.chunks_exact_mut(n) {
+                row[j] *= inv_m;
+                sigma += row[j] * row[j];
+            }
+        }
+        let alpha = (x0 * x0 + sigma).sqrt();
+        let v0 = if x0 > 0.0 {
+            -sigma / (x0 + alpha)
+        } else {
+            x0 - alpha
+        };
+        let t = 2.0 / (v0 * v0 + sigma);
+        rt[j * n + j] = m * alpha;
+        // v's tail (B's column j) gathered once; then the columns after j four at a time, their s in
+        // registers: s = v_0 R_j,c + sum_l v_l B_l,c, f = t s, R_j,c -= v_0 f, B_l,c -= v_l f.
+        let vt = &mut s[..count];
+        for (v, row) in vt.iter_mut().zip(rows.chunks_exact(n)) {
+            *v = row[j];
+        }
+        let vt = &s[..count];
+        let mut c = j + 1;
+        while c + 4 <= n {
+            reflect_block::<4>(rt, rows, n, j, c, vt, v0, t);
+            c += 4;
+        }
+        for c in c..n {
+            reflect_block::<1>(rt, rows, n, j, c, vt, v0, t);
+        }
+    }
+    transpose_upper_from(rt, n, r);
 }
 
 /// Rotates `count` rows into the upper triangular R (n x n, ld n): `fill(l, row)` writes row l (n entries)
@@ -701,12 +856,7 @@ fn rotate_rows_in(
     }
     // Rotations combine rows, so they run on R's transpose (row-major R): each rotation is then two contiguous
     // slices, in vector lanes, instead of two strided walks down R's columns. The arithmetic is the same.
-    // (Row i of rt against column j of r, zipped: no index arithmetic or bounds check per entry.)
-    for (j, col) in r[..n * n].chunks_exact(n).enumerate() {
-        for (rt_row, v) in rt[..n * n].chunks_exact_mut(n).zip(&col[..=j]) {
-            rt_row[j] = *v;
-        }
-    }
+    transpose_upper_into(r, n, rt);
     let rows = &mut rows[..count * n];
     for (l, row) in rows.chunks_exact_mut(n).enumerate() {
         fill(l, row);
@@ -718,11 +868,7 @@ fn rotate_rows_in(
             rotate_pivot(rt, n, row, k);
         }
     }
-    for (j, col) in r[..n * n].chunks_exact_mut(n).enumerate() {
-        for (v, rt_row) in col[..=j].iter_mut().zip(rt[..n * n].chunks_exact(n)) {
-            *v = rt_row[j];
-        }
-    }
+    transpose_upper_from(rt, n, r);
 }
 
 /// One rotation of [`rotate_rows_in`] on the row-major R: zeroes row[k] against R's row k (nothing when it is
@@ -740,7 +886,7 @@ fn rotate_pivot(m: &mut [f64], n: usize, row: &mut [f64], k: usize) {
 
 simd_dispatch! {
     /// [`add_rows_body`], compiled for the baseline and for AVX2.
-    pub fn add_rows(r: &mut [f64], n: usize, w: &[f64], k: usize, scale: f64, rows: &mut [f64], rt: &mut [f64]) => add_rows_body
+    pub fn add_rows(r: &mut [f64], n: usize, w: &[f64], k: usize, scale: f64, rows: &mut [f64], rt: &mut [f64], s: &mut [f64]) => add_rows_body
 }
 
 /// An orthonormal basis of the null space of the upper triangular R (n x n, leading dimension n), into `v`
@@ -1012,6 +1158,35 @@ mod tests {
     }
 
     #[test]
+    fn reflected_rows_survive_squares_that_overflow_or_underflow() {
+        // Entries near 1e160 (squares overflow) and 1e-160 (squares underflow) take the scaled reflections:
+        // R_e^T R_e = R^T R + W W^T to rounding, relative to the data's scale.
+        let n = 24;
+        let k = 5;
+        for mag in [1e160, 1e-160] {
+            let r: Vec<f64> = upper(n, n, 77).iter().map(|v| v * mag).collect();
+            let w: Vec<f64> = data(n * k, 78).iter().map(|v| v * mag).collect();
+            let mut re = r.clone();
+            let (mut rows, mut rt, mut sv) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n]);
+            add_rows(&mut re, n, &w, k, 1.0, &mut rows, &mut rt, &mut sv);
+            let unit = |v: &[f64]| v.iter().map(|x| x / mag).collect::<Vec<f64>>();
+            let (r1, re1, w1) = (unit(&r), unit(&re), unit(&w));
+            for a in 0..n {
+                for b in 0..n {
+                    let old: f64 = (0..n).map(|i| r1[a * n + i] * r1[b * n + i]).sum();
+                    let new: f64 = (0..n).map(|i| re1[a * n + i] * re1[b * n + i]).sum();
+                    let ww: f64 = (0..k).map(|l| w1[l * n + a] * w1[l * n + b]).sum();
+                    assert!(
+                        (new - old - ww).abs() <= 1e-11 * (1.0 + (old + ww).abs()),
+                        "magnitude {mag:e}: ({a},{b}) {new} against {}",
+                        old + ww
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
     fn upper_times_acc_sums_each_entry_in_row_order() {
         // out += R (alpha v) by columns gives, entry by entry, the bits of the row-by-row sum that starts
         // from out and adds r_ij (alpha v_j) for j = i, i + 1, ... (the order the passes' old loops used); the
@@ -1257,6 +1432,7 @@ mod tests {
             // Dense rows: R_e^T R_e = R^T R + scale^2 W W^T, dispatched and baseline alike, for a full
             // triangle and for one whose last third of rows is zero (a C with fewer rows than columns).
             let (k, scale) = (n.div_ceil(3), 0.5);
+            let mut sv = vec![0.0; n];
             let w = data(n * k, 5 * n as u64);
             let mut trapezoid = rsq.clone();
             for j in 0..n {
@@ -1266,15 +1442,18 @@ mod tests {
             }
             for rsq in [&rsq, &trapezoid] {
                 let (mut a1, mut a2) = (rsq.clone(), rsq.clone());
-                add_rows(&mut a1, n, &w, k, scale, &mut rows, &mut rt);
-                add_rows_body(&mut a2, n, &w, k, scale, &mut rows, &mut rt);
+                add_rows(&mut a1, n, &w, k, scale, &mut rows, &mut rt, &mut sv);
+                add_rows_body(&mut a2, n, &w, k, scale, &mut rows, &mut rt, &mut sv);
                 assert_eq!(a1, a2, "add_rows n={n}");
-                let a3 = rotated_one_by_one(
-                    rsq,
-                    n,
-                    (0..k).map(|l| w[l * n..l * n + n].iter().map(|v| scale * v).collect()),
-                );
-                assert_eq!(a1, a3, "add_rows in rotation order, n={n}");
+                if n < BLOCKED_MIN {
+                    // (A large R takes the rows in by reflections: the identity below is their test.)
+                    let a3 = rotated_one_by_one(
+                        rsq,
+                        n,
+                        (0..k).map(|l| w[l * n..l * n + n].iter().map(|v| scale * v).collect()),
+                    );
+                    assert_eq!(a1, a3, "add_rows in rotation order, n={n}");
+                }
                 for a in 0..n {
                     for b in 0..n {
                         let old: f64 = (0..n).map(|i| rsq[a * n + i] * rsq[b * n + i]).sum();
@@ -1287,6 +1466,9 @@ mod tests {
                         );
                         if a > b {
                             assert_eq!(a1[b * n + a], 0.0, "upper triangular with rows, n={n}");
+                        }
+                        if a == b {
+                            assert!(a1[a * n + a] >= 0.0, "non-negative diagonal, n={n}");
                         }
                     }
                 }

@@ -315,8 +315,8 @@ pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
 }
 /// Sums of squares in this range are safe to take the root of directly: no entry can have overflowed or
 /// lost its digits to underflow.
-const SAFE_SQ_MIN: f64 = 1e-280;
-const SAFE_SQ_MAX: f64 = 1e280;
+pub const SAFE_SQ_MIN: f64 = 1e-280;
+pub const SAFE_SQ_MAX: f64 = 1e280;
 
 /// The Euclidean norm: one pass of squares when that is safe, else scaled against overflow and underflow.
 #[inline(always)]

@@ -927,6 +927,7 @@ impl ActiveSetSolver {
                     eps.sqrt(),
                     &mut self.nb,
                     &mut self.rr,
+                    &mut self.tmp2,
                 );
             } else {
                 add_tikhonov(&mut self.re, n, eps, &mut self.nb, &mut self.rr);
