@@ -366,8 +366,14 @@ impl ActiveSetSolver {
         self.is_active[id] = true;
     }
 
-    /// Removes the active constraint at position l (its multiplier too).
-    fn drop_from_factor(&mut self, l: usize) {
+    /// Removes the active constraint at position l (its multiplier too), and with `keep_dv` carries fill_dv's
+    /// view of the constraint being added over to the smaller basis instead of computing it again.
+    ///
+    /// The drop rotates Q's columns l..q (Q G) and lets the last one go. The coefficients dv = Q^T m rotate
+    /// with them (G^T dv, the same rotations on a vector of q), and the remainder regains the component on the
+    /// column let go: zy' = zy + (G^T dv)_(q-1) (Q G) e_(q-1). That is O(q + n) where Gram-Schmidt against
+    /// the new basis is 4 n q; its rounding is of the same order, eps ||m||, since dv carries that already.
+    fn drop_from_factor_keeping(&mut self, l: usize, keep_dv: bool) {
         let n = self.n;
         let q = self.active.len();
         let id = self.active.remove(l);
@@ -394,8 +400,23 @@ impl ActiveSetSolver {
                 self.ra[k * n + j + 1] = c * y - s * x;
             }
             rotate_columns(&mut self.qm, n, j, j + 1, c, s);
+            if keep_dv {
+                let (x, y) = (self.dv[j], self.dv[j + 1]);
+                self.dv[j] = c * x + s * y;
+                self.dv[j + 1] = c * y - s * x;
+            }
         }
         reciprocals(&self.ra, n, q - 1, &mut self.ra_inv);
+        if keep_dv {
+            let last = self.dv[q - 1];
+            axpy(last, &self.qm[(q - 1) * n..q * n], &mut self.zy[..n]);
+            self.d2 = norm2(&self.zy[..n]);
+        }
+    }
+
+    /// Removes the active constraint at position l (its multiplier too).
+    fn drop_from_factor(&mut self, l: usize) {
+        self.drop_from_factor_keeping(l, false);
     }
 
     /// x and u from the current factor: the optimum subject to the active constraints held as equalities.
@@ -637,12 +658,16 @@ impl ActiveSetSolver {
                 continue;
             };
             let mut up = 0.0;
+            // Whether dv and zy still describe p against the current basis (carried over a drop).
+            let mut dv_current = false;
             loop {
                 if self.iterations >= self.max_iterations {
                     break 'run Outcome::IterationLimit;
                 }
                 let q = self.active.len();
-                self.fill_dv(p);
+                if !dv_current {
+                    self.fill_dv(p);
+                }
                 let (mut dependent, d2) = self.dv_dependent();
                 // r = R_act^{-1} d1
                 self.rv[..q].copy_from_slice(&self.dv[..q]);
@@ -693,7 +718,8 @@ impl ActiveSetSolver {
                 up += t;
                 if dependent {
                     self.u[l] = 0.0;
-                    self.drop_from_factor(l);
+                    self.drop_from_factor_keeping(l, true);
+                    dv_current = true;
                     self.iterations += 1;
                     continue;
                 }
@@ -713,7 +739,8 @@ impl ActiveSetSolver {
                     break;
                 }
                 self.u[l] = 0.0;
-                self.drop_from_factor(l);
+                self.drop_from_factor_keeping(l, true);
+                dv_current = true;
                 self.iterations += 1;
                 sp = if self.ymode && p < self.ma {
                     // (mv holds m_p: fill_dv(p) above.)
