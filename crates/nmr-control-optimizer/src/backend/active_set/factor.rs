@@ -2,8 +2,9 @@
 //! rotations that keep the active set's factors up to date.
 
 use super::kernels::{
-    LONG_COLUMNS, SAFE_SQ_MAX, SAFE_SQ_MIN, axpy, dot, dot2, dot4, dot4_sized, gemv_acc_body,
-    givens, gram_rows, norm2, orthogonalize, rotate, simd_dispatch,
+    LONG_COLUMNS, SAFE_SQ_MAX, SAFE_SQ_MIN, axpy, dot, dot2, dot4, dot4_f, dot4_lanes,
+    gemv_acc_body, givens, gram_rows, madd, norm2, orthogonalize, rotate, simd_dispatch,
+    simd_dispatch_fused,
 };
 
 /// In-place Householder QR of the m x ncols column-major matrix `w` (leading dimension m). Reflections are
@@ -11,7 +12,12 @@ use super::kernels::{
 /// right-hand-side column comes out as Q^T d. On return the upper triangle holds R (below-diagonal entries are
 /// left as scratch).
 #[inline(always)]
-fn householder_qr_body<const LONG: bool>(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
+fn householder_qr_body<const LONG: bool, const FUSED: bool>(
+    w: &mut [f64],
+    m: usize,
+    ncols: usize,
+    nref: usize,
+) {
     let kmax = m.min(nref);
     for k in 0..kmax {
         let (head, tail) = w.split_at_mut((k + 1) * m);
@@ -64,9 +70,13 @@ fn householder_qr_body<const LONG: bool>(w: &mut [f64], m: usize, ncols: usize, 
                 &mut c[k..k + last],
                 &mut d[k..k + last],
             );
-            let [s0, s1, s2, s3] = dot4_sized::<LONG>(v, c0, c1, c2, c3);
+            let [s0, s1, s2, s3] = if LONG {
+                dot4_f::<FUSED>(v, c0, c1, c2, c3)
+            } else {
+                dot4_lanes(v, c0, c1, c2, c3)
+            };
             let t = [scale * s0, scale * s1, scale * s2, scale * s3];
-            sub_scaled4(v, t, c0, c1, c2, c3);
+            sub_scaled4::<FUSED>(v, t, c0, c1, c2, c3);
             j += 4;
         }
         while j + 1 < rest {
@@ -97,7 +107,7 @@ fn householder_qr_body<const LONG: bool>(w: &mut [f64], m: usize, ncols: usize, 
 /// arguments: written inline, where v and the c_k are all cut from one matrix, the compiler could not tell
 /// that they do not overlap and tested it at run time (about 80 instructions per call at n = 40).
 #[inline(always)]
-fn sub_scaled4(
+fn sub_scaled4<const FUSED: bool>(
     v: &[f64],
     t: [f64; 4],
     c0: &mut [f64],
@@ -109,10 +119,10 @@ fn sub_scaled4(
     let (c0, c1, c2, c3) = (&mut c0[..n], &mut c1[..n], &mut c2[..n], &mut c3[..n]);
     for i in 0..n {
         let vi = v[i];
-        c0[i] -= t[0] * vi;
-        c1[i] -= t[1] * vi;
-        c2[i] -= t[2] * vi;
-        c3[i] -= t[3] * vi;
+        c0[i] = madd::<FUSED>(-t[0], vi, c0[i]);
+        c1[i] = madd::<FUSED>(-t[1], vi, c1[i]);
+        c2[i] = madd::<FUSED>(-t[2], vi, c2[i]);
+        c3[i] = madd::<FUSED>(-t[3], vi, c3[i]);
     }
 }
 
@@ -138,18 +148,18 @@ fn reflect8(v: &[f64; 8], tail: &mut [f64], m: usize, k: usize, scale: f64, rest
     }
 }
 
-/// [`householder_qr_body`] instantiated for the column length m.
+/// [`householder_qr_body`] instantiated for the column length m (fused multiply-adds for long columns only).
 #[inline(always)]
-fn householder_qr_sized(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
+fn householder_qr_sized<const FUSED: bool>(w: &mut [f64], m: usize, ncols: usize, nref: usize) {
     if m >= LONG_COLUMNS {
-        householder_qr_body::<true>(w, m, ncols, nref);
+        householder_qr_body::<true, FUSED>(w, m, ncols, nref);
     } else {
-        householder_qr_body::<false>(w, m, ncols, nref);
+        householder_qr_body::<false, false>(w, m, ncols, nref);
     }
 }
 
-simd_dispatch! {
-    /// [`householder_qr_body`], compiled for the baseline and for AVX2.
+simd_dispatch_fused! {
+    /// [`householder_qr_body`], compiled for the baseline, for AVX2, and for AVX2 with FMA.
     pub fn householder_qr(w: &mut [f64], m: usize, ncols: usize, nref: usize) => householder_qr_sized
 }
 
@@ -471,7 +481,7 @@ fn block4(v: &[f64]) -> [f64; 4] {
 /// Blocked by four columns: the 4 x 4 diagonal block is solved entry by entry, then its four columns update
 /// the rows above in one pass (instead of four short passes).
 #[inline(always)]
-fn solve_upper_body(r: &[f64], ld: usize, n: usize, inv: &[f64], x: &mut [f64]) {
+fn solve_upper_body<const FUSED: bool>(r: &[f64], ld: usize, n: usize, inv: &[f64], x: &mut [f64]) {
     if n < BLOCKED_MIN {
         for j in (0..n).rev() {
             let xj = pivot(x[j], r[j * ld + j], inv, j);
@@ -508,13 +518,13 @@ fn solve_upper_body(r: &[f64], ld: usize, n: usize, inv: &[f64], x: &mut [f64]) 
                 }
             }
         }
-        gemv_acc_body(&r[j0 * ld..], ld, end - j0, -1.0, &coef, &mut x[..j0]);
+        gemv_acc_body::<FUSED>(&r[j0 * ld..], ld, end - j0, -1.0, &coef, &mut x[..j0]);
         end = j0;
     }
 }
 
-simd_dispatch! {
-    /// [`solve_upper_body`], compiled for the baseline and for AVX2. `inv`: the reciprocals of R's diagonal
+simd_dispatch_fused! {
+    /// [`solve_upper_body`], compiled for the baseline, for AVX2, and for AVX2 with FMA. `inv`: the reciprocals of R's diagonal
     /// ([`reciprocals`]), or empty to divide.
     pub fn solve_upper(r: &[f64], ld: usize, n: usize, inv: &[f64], x: &mut [f64]) => solve_upper_body
 }
@@ -544,11 +554,18 @@ simd_dispatch! {
 /// [`solve_upper_transpose`], in long contiguous updates instead of m short dot products per column. A zero
 /// pivot gives a zero column (as [`pivot`]).
 #[inline(always)]
-fn solve_upper_right_body(r: &[f64], ld: usize, n: usize, inv: &[f64], mm: &mut [f64], m: usize) {
+fn solve_upper_right_body<const FUSED: bool>(
+    r: &[f64],
+    ld: usize,
+    n: usize,
+    inv: &[f64],
+    mm: &mut [f64],
+    m: usize,
+) {
     for j in 0..n {
         let (done, rest) = mm.split_at_mut(j * m);
         let col = &mut rest[..m];
-        gemv_acc_body(done, m, j, -1.0, &r[j * ld..j * ld + j], col);
+        gemv_acc_body::<FUSED>(done, m, j, -1.0, &r[j * ld..j * ld + j], col);
         let piv = r[j * ld + j];
         for v in col.iter_mut() {
             *v = pivot(*v, piv, inv, j);
@@ -556,8 +573,8 @@ fn solve_upper_right_body(r: &[f64], ld: usize, n: usize, inv: &[f64], mm: &mut 
     }
 }
 
-simd_dispatch! {
-    /// [`solve_upper_right_body`], compiled for the baseline and for AVX2. `inv`: the reciprocals of R's
+simd_dispatch_fused! {
+    /// [`solve_upper_right_body`], compiled for the baseline, for AVX2, and for AVX2 with FMA. `inv`: the reciprocals of R's
     /// diagonal ([`reciprocals`]), or empty to divide.
     pub fn solve_upper_right(r: &[f64], ld: usize, n: usize, inv: &[f64], mm: &mut [f64], m: usize) => solve_upper_right_body
 }
@@ -1117,6 +1134,7 @@ pub fn rotate_columns(m: &mut [f64], ld: usize, a: usize, b: usize, c: f64, s: f
 
 #[cfg(test)]
 mod tests {
+    use super::super::kernels::fused;
     use super::super::kernels::tests::data;
     use super::*;
 
@@ -1346,7 +1364,12 @@ mod tests {
                 }
                 let (mut h1, mut h2) = (c.clone(), c.clone());
                 householder_qr(&mut h1, m, n + 1, n);
-                householder_qr_sized(&mut h2, m, n + 1, n);
+                // (The dispatched version has the bits of the body in the version that runs, `fused`.)
+                if fused() {
+                    householder_qr_sized::<true>(&mut h2, m, n + 1, n);
+                } else {
+                    householder_qr_sized::<false>(&mut h2, m, n + 1, n);
+                }
                 assert_eq!(h1, h2, "householder m={m} n={n}");
                 let (mut r1, mut r2) = (vec![0.0; n * n], vec![0.0; n * n]);
                 let (mut q1, mut q2) = (vec![0.0; n], vec![0.0; n]);
@@ -1382,7 +1405,11 @@ mod tests {
             for inv in invs {
                 let (mut x1, mut x2) = (b.clone(), b.clone());
                 solve_upper(&r, ld, n, inv, &mut x1);
-                solve_upper_body(&r, ld, n, inv, &mut x2);
+                if fused() {
+                    solve_upper_body::<true>(&r, ld, n, inv, &mut x2);
+                } else {
+                    solve_upper_body::<false>(&r, ld, n, inv, &mut x2);
+                }
                 assert_eq!(x1, x2, "solve_upper n={n}");
                 // And it solves: R x = b.
                 for i in 0..n {
@@ -1506,7 +1533,11 @@ mod tests {
                 }
                 let (mut m1, mut m2) = (bm.clone(), bm.clone());
                 solve_upper_right(&r, ld, n, inv, &mut m1, rows);
-                solve_upper_right_body(&r, ld, n, inv, &mut m2, rows);
+                if fused() {
+                    solve_upper_right_body::<true>(&r, ld, n, inv, &mut m2, rows);
+                } else {
+                    solve_upper_right_body::<false>(&r, ld, n, inv, &mut m2, rows);
+                }
                 assert_eq!(m1, m2, "solve_upper_right n={n} rows={rows}");
                 for i in 0..rows {
                     let mut y: Vec<f64> = (0..n).map(|j| bm[j * rows + i]).collect();

@@ -12,9 +12,16 @@
 //!
 //! **Wider vectors when the CPU has them.** [`simd_dispatch!`] compiles a kernel twice, for the baseline x86-64
 //! (SSE2, what a default release build targets) and with AVX2, and picks one at run time
-//! (`is_x86_feature_detected!`, a cached flag). FMA is deliberately not enabled: both versions do the same
-//! multiplications and additions in the same order, so they return bit-identical results (a test checks it), and
-//! a solve does not depend on the machine it runs on.
+//! (`is_x86_feature_detected!`, a cached flag). Both versions do the same multiplications and additions in the
+//! same order, so they return bit-identical results (a test checks it).
+//!
+//! **Fused multiply-adds in the hottest kernels.** The long vector kernels that dominate a large solve (the
+//! column updates of [`gemv_acc`], the dot products of [`gemv_t`], the triangular solves built on them) have a
+//! third version, with AVX2 and FMA, that computes each `a * b + c` with one rounding ([`madd`]): 0.87-0.91x the
+//! time of a dense n = 40 solve. It runs when the CPU has FMA (every x86-64 with AVX2 since 2013 does), so a
+//! solve's last bits then differ from the same solve on a CPU without it (they agree to rounding; FMA is the more
+//! accurate). Runs on one machine are always reproducible. The cargo feature `reproducible` turns the FMA
+//! version off, for bit-identical results on every x86-64 machine. ([`fused`] says which one runs.)
 
 /// Defines `pub fn $name` as a run-time choice between `$body` compiled for the baseline target and compiled
 /// with AVX2 (x86-64 only; elsewhere the baseline alone). `$body` must be `#[inline(always)]` so that it and the
@@ -40,6 +47,59 @@ macro_rules! simd_dispatch {
     };
 }
 pub(crate) use simd_dispatch;
+
+/// [`simd_dispatch!`] for a kernel with a fused multiply-add version: `$body` is generic over `const FUSED:
+/// bool` ([`madd`]), and runs with `FUSED = true`, compiled with AVX2 and FMA, when [`fused`] says so.
+macro_rules! simd_dispatch_fused {
+    ($(#[$meta:meta])* pub fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $body:ident) => {
+        $(#[$meta])*
+        #[inline]
+        pub fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2,fma")]
+                fn fused_tier($($arg: $ty),*) $(-> $ret)? {
+                    $body::<true>($($arg),*)
+                }
+                #[target_feature(enable = "avx2")]
+                fn wide($($arg: $ty),*) $(-> $ret)? {
+                    $body::<false>($($arg),*)
+                }
+                if $crate::backend::active_set::kernels::fused() {
+                    // SAFETY: `fused` has just checked that the CPU supports AVX2 and FMA.
+                    return unsafe { fused_tier($($arg),*) };
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU was just checked to support AVX2, the only feature `wide` enables.
+                    return unsafe { wide($($arg),*) };
+                }
+            }
+            $body::<false>($($arg),*)
+        }
+    };
+}
+pub(crate) use simd_dispatch_fused;
+
+/// Whether the kernels with a fused version ([`simd_dispatch_fused!`]) run it: on x86-64 with AVX2 and FMA,
+/// unless the cargo feature `reproducible` is on.
+#[inline]
+pub fn fused() -> bool {
+    #[cfg(all(target_arch = "x86_64", not(feature = "reproducible")))]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(all(target_arch = "x86_64", not(feature = "reproducible"))))]
+    {
+        false
+    }
+}
+
+/// a * b + c, with one rounding when FUSED (`f64::mul_add`: one instruction in a version compiled with FMA),
+/// else two.
+#[inline(always)]
+pub fn madd<const FUSED: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FUSED { a.mul_add(b, c) } else { a * b + c }
+}
 
 /// Lanes of a reduction.
 const L: usize = 4;
@@ -86,6 +146,23 @@ pub fn dot(x: &[f64], y: &[f64]) -> f64 {
 /// `dot4_avx2`).
 #[inline(always)]
 pub fn dot4(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> [f64; 4] {
+    dot4_f::<false>(v, c0, c1, c2, c3)
+}
+
+/// [`dot4`], with fused multiply-adds ([`dot4_fma`]) when FUSED and the CPU has FMA.
+#[inline(always)]
+pub fn dot4_f<const FUSED: bool>(
+    v: &[f64],
+    c0: &[f64],
+    c1: &[f64],
+    c2: &[f64],
+    c3: &[f64],
+) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if FUSED && v.len() >= 2 * L && fused() {
+        // SAFETY: `fused` has just checked that the CPU supports AVX2 and FMA.
+        return unsafe { dot4_fma(v, c0, c1, c2, c3) };
+    }
     #[cfg(target_arch = "x86_64")]
     if v.len() >= 2 * L && std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU was just checked to support AVX2, the only feature `dot4_avx2` enables.
@@ -94,24 +171,7 @@ pub fn dot4(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> [f64; 
     dot4_lanes(v, c0, c1, c2, c3)
 }
 
-/// [`dot4`] for a kernel instantiated for long vectors (LONG), [`dot4_lanes`] otherwise: the same sums, but a
-/// kernel run on short columns keeps the portable code, whose loops the run-time choice would only enlarge.
-#[inline(always)]
-pub fn dot4_sized<const LONG: bool>(
-    v: &[f64],
-    c0: &[f64],
-    c1: &[f64],
-    c2: &[f64],
-    c3: &[f64],
-) -> [f64; 4] {
-    if LONG {
-        dot4(v, c0, c1, c2, c3)
-    } else {
-        dot4_lanes(v, c0, c1, c2, c3)
-    }
-}
-
-/// The column length from which a kernel takes the [`dot4_sized`] path for long vectors.
+/// The column length from which a kernel takes its path for long vectors ([`dot4`]'s vector instructions).
 pub const LONG_COLUMNS: usize = 16;
 
 /// [`dot4`] in portable code: lane l of each sum takes the entries i = l mod 4, the lanes are added as
@@ -194,6 +254,57 @@ unsafe fn dot4_avx2(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -
     for i in full..n {
         let ci = _mm256_set_pd(c3[i], c2[i], c1[i], c0[i]);
         sums = _mm256_add_pd(sums, _mm256_mul_pd(_mm256_set1_pd(v[i]), ci));
+    }
+    let mut s = [0.0; 4];
+    // SAFETY: s has four entries.
+    unsafe { _mm256_storeu_pd(s.as_mut_ptr(), sums) };
+    s
+}
+
+/// [`dot4_avx2`] with fused multiply-adds: the same sums in the same order, each product added with one rounding.
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+unsafe fn dot4_fma(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> [f64; 4] {
+    use std::arch::x86_64::{
+        _mm256_add_pd, _mm256_fmadd_pd, _mm256_hadd_pd, _mm256_loadu_pd, _mm256_permute2f128_pd,
+        _mm256_set_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd,
+    };
+    let n = v.len();
+    let (c0, c1, c2, c3) = (&c0[..n], &c1[..n], &c2[..n], &c3[..n]);
+    let full = n - n % L;
+    let (mut a0, mut a1, mut a2, mut a3) = (
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+        _mm256_setzero_pd(),
+    );
+    let mut i = 0;
+    while i < full {
+        // SAFETY: i + 4 <= full <= n, the length of v and of each (re-sliced) c_k.
+        unsafe {
+            let vv = _mm256_loadu_pd(v.as_ptr().add(i));
+            a0 = _mm256_fmadd_pd(vv, _mm256_loadu_pd(c0.as_ptr().add(i)), a0);
+            a1 = _mm256_fmadd_pd(vv, _mm256_loadu_pd(c1.as_ptr().add(i)), a1);
+            a2 = _mm256_fmadd_pd(vv, _mm256_loadu_pd(c2.as_ptr().add(i)), a2);
+            a3 = _mm256_fmadd_pd(vv, _mm256_loadu_pd(c3.as_ptr().add(i)), a3);
+        }
+        i += L;
+    }
+    // h01 = [a0 l0+l1, a1 l0+l1, a0 l2+l3, a1 l2+l3], h23 likewise; lo + hi = [s0, s1, s2, s3].
+    let h01 = _mm256_hadd_pd(a0, a1);
+    let h23 = _mm256_hadd_pd(a2, a3);
+    let lo = _mm256_permute2f128_pd::<0x20>(h01, h23);
+    let hi = _mm256_permute2f128_pd::<0x31>(h01, h23);
+    // The remainder, still one vector of the four sums (entry i of each column gathered into one register):
+    // storing the sums and adding to them one by one would stall on reloading parts of the vector store.
+    let mut sums = _mm256_add_pd(lo, hi);
+    for i in full..n {
+        let ci = _mm256_set_pd(c3[i], c2[i], c1[i], c0[i]);
+        sums = _mm256_fmadd_pd(_mm256_set1_pd(v[i]), ci, sums);
     }
     let mut s = [0.0; 4];
     // SAFETY: s has four entries.
@@ -387,12 +498,18 @@ pub fn givens(a: f64, b: f64) -> (f64, f64, f64) {
 /// `v.len()`), four columns per sweep (then two, then one) so each entry of v is loaded once for four
 /// independent sums.
 #[inline(always)]
-fn gemv_t_body(a: &[f64], ld: usize, ncols: usize, v: &[f64], out: &mut [f64]) {
+fn gemv_t_body<const FUSED: bool>(a: &[f64], ld: usize, ncols: usize, v: &[f64], out: &mut [f64]) {
     let n = v.len();
     let col = |k: usize| &a[k * ld..k * ld + n];
     let mut k = 0;
     while k + 4 <= ncols {
-        out[k..k + 4].copy_from_slice(&dot4(v, col(k), col(k + 1), col(k + 2), col(k + 3)));
+        out[k..k + 4].copy_from_slice(&dot4_f::<FUSED>(
+            v,
+            col(k),
+            col(k + 1),
+            col(k + 2),
+            col(k + 3),
+        ));
         k += 4;
     }
     if k + 2 <= ncols {
@@ -404,7 +521,7 @@ fn gemv_t_body(a: &[f64], ld: usize, ncols: usize, v: &[f64], out: &mut [f64]) {
     }
 }
 
-simd_dispatch! {
+simd_dispatch_fused! {
     /// out[k] = col_k . v for the `ncols` columns of the column-major matrix `a` (leading dimension `ld`, rows
     /// `v.len()`).
     pub fn gemv_t(a: &[f64], ld: usize, ncols: usize, v: &[f64], out: &mut [f64]) => gemv_t_body
@@ -413,8 +530,18 @@ simd_dispatch! {
 /// y += alpha sum_k coef[k] col_k over the `ncols` columns of the column-major matrix `a` (leading dimension
 /// `ld`, rows `y.len()`), four columns per sweep (then two, then one) so each entry of y is loaded and stored
 /// once for four updates.
+///
+/// FUSED: each entry takes the four products in turn, each with one rounding (a chain of fused multiply-adds
+/// per entry, the entries independent), instead of their sum in a tree.
 #[inline(always)]
-pub fn gemv_acc_body(a: &[f64], ld: usize, ncols: usize, alpha: f64, coef: &[f64], y: &mut [f64]) {
+pub fn gemv_acc_body<const FUSED: bool>(
+    a: &[f64],
+    ld: usize,
+    ncols: usize,
+    alpha: f64,
+    coef: &[f64],
+    y: &mut [f64],
+) {
     let n = y.len();
     let mut k = 0;
     while k + 4 <= ncols {
@@ -428,8 +555,15 @@ pub fn gemv_acc_body(a: &[f64], ld: usize, ncols: usize, alpha: f64, coef: &[f64
             alpha * coef[k + 2],
             alpha * coef[k + 3],
         );
-        for i in 0..n {
-            y[i] += (f0 * c0[i] + f1 * c1[i]) + (f2 * c2[i] + f3 * c3[i]);
+        if FUSED {
+            for i in 0..n {
+                let t = madd::<true>(f1, c1[i], madd::<true>(f0, c0[i], y[i]));
+                y[i] = madd::<true>(f3, c3[i], madd::<true>(f2, c2[i], t));
+            }
+        } else {
+            for i in 0..n {
+                y[i] += (f0 * c0[i] + f1 * c1[i]) + (f2 * c2[i] + f3 * c3[i]);
+            }
         }
         k += 4;
     }
@@ -437,17 +571,26 @@ pub fn gemv_acc_body(a: &[f64], ld: usize, ncols: usize, alpha: f64, coef: &[f64
         let c0 = &a[k * ld..k * ld + n];
         let c1 = &a[(k + 1) * ld..(k + 1) * ld + n];
         let (f0, f1) = (alpha * coef[k], alpha * coef[k + 1]);
-        for i in 0..n {
-            y[i] += f0 * c0[i] + f1 * c1[i];
+        if FUSED {
+            for i in 0..n {
+                y[i] = madd::<true>(f1, c1[i], madd::<true>(f0, c0[i], y[i]));
+            }
+        } else {
+            for i in 0..n {
+                y[i] += f0 * c0[i] + f1 * c1[i];
+            }
         }
         k += 2;
     }
     if k < ncols {
-        axpy(alpha * coef[k], &a[k * ld..k * ld + n], y);
+        let f = alpha * coef[k];
+        for (yi, ci) in y.iter_mut().zip(&a[k * ld..k * ld + n]) {
+            *yi = madd::<FUSED>(f, *ci, *yi);
+        }
     }
 }
 
-simd_dispatch! {
+simd_dispatch_fused! {
     /// y += alpha sum_k coef[k] col_k over the `ncols` columns of the column-major matrix `a` (leading dimension
     /// `ld`, rows `y.len()`).
     pub fn gemv_acc(a: &[f64], ld: usize, ncols: usize, alpha: f64, coef: &[f64], y: &mut [f64]) => gemv_acc_body
@@ -549,7 +692,10 @@ pub(super) mod tests {
     }
 
     #[test]
-    fn dispatched_kernels_match_the_baseline_bit_for_bit() {
+    fn dispatched_kernels_match_their_body_bit_for_bit() {
+        // The dispatched version has the bits of the body in the version that runs: fused multiply-adds on a
+        // CPU with FMA (`fused`; the body's `f64::mul_add` is then the correctly rounded library call, the
+        // same bits), else the baseline's. Both agree with the plain sums to rounding.
         for n in [1, 3, 4, 7, 13, 26, 40] {
             for ncols in [1, 2, 3, 5, 8, 11] {
                 let ld = n + 3;
@@ -557,7 +703,11 @@ pub(super) mod tests {
                 let v = data(n, n as u64);
                 let (mut o1, mut o2) = (vec![0.0; ncols], vec![0.0; ncols]);
                 gemv_t(&a, ld, ncols, &v, &mut o1);
-                gemv_t_body(&a, ld, ncols, &v, &mut o2);
+                if fused() {
+                    gemv_t_body::<true>(&a, ld, ncols, &v, &mut o2);
+                } else {
+                    gemv_t_body::<false>(&a, ld, ncols, &v, &mut o2);
+                }
                 assert_eq!(o1, o2, "gemv_t n={n} ncols={ncols}");
                 for (k, o) in o1.iter().enumerate() {
                     let plain: f64 = (0..n).map(|i| a[k * ld + i] * v[i]).sum();
@@ -569,8 +719,21 @@ pub(super) mod tests {
                 let coef = data(ncols, 7);
                 let (mut y1, mut y2) = (v.clone(), v.clone());
                 gemv_acc(&a, ld, ncols, -0.5, &coef, &mut y1);
-                gemv_acc_body(&a, ld, ncols, -0.5, &coef, &mut y2);
+                if fused() {
+                    gemv_acc_body::<true>(&a, ld, ncols, -0.5, &coef, &mut y2);
+                } else {
+                    gemv_acc_body::<false>(&a, ld, ncols, -0.5, &coef, &mut y2);
+                }
                 assert_eq!(y1, y2, "gemv_acc n={n} ncols={ncols}");
+                for (i, y) in y1.iter().enumerate() {
+                    let plain: f64 =
+                        v[i] - 0.5 * (0..ncols).map(|k| coef[k] * a[k * ld + i]).sum::<f64>();
+                    let scale: f64 = v[i].abs()
+                        + (0..ncols)
+                            .map(|k| (coef[k] * a[k * ld + i]).abs())
+                            .sum::<f64>();
+                    assert!((y - plain).abs() <= 1e-14 * scale, "gemv_acc value");
+                }
             }
         }
     }
