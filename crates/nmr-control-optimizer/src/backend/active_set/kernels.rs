@@ -81,9 +81,27 @@ macro_rules! simd_dispatch_fused {
 pub(crate) use simd_dispatch_fused;
 
 /// Whether the kernels with a fused version ([`simd_dispatch_fused!`]) run it: on x86-64 with AVX2 and FMA,
-/// unless the cargo feature `reproducible` is on.
+/// unless the cargo feature `reproducible` is on. Detected once, then one load (it is asked on every call of
+/// such a kernel).
 #[inline]
 pub fn fused() -> bool {
+    use std::sync::atomic::{AtomicU8, Ordering};
+    /// 0: not yet detected, 1: no, 2: yes.
+    static FUSED: AtomicU8 = AtomicU8::new(0);
+    match FUSED.load(Ordering::Relaxed) {
+        2 => true,
+        1 => false,
+        _ => {
+            let yes = fused_detect();
+            FUSED.store(if yes { 2 } else { 1 }, Ordering::Relaxed);
+            yes
+        }
+    }
+}
+
+/// [`fused`]'s detection.
+#[cold]
+fn fused_detect() -> bool {
     #[cfg(all(target_arch = "x86_64", not(feature = "reproducible")))]
     {
         std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
