@@ -98,6 +98,17 @@ const Y_VIOLATED_DIV: usize = 4;
 /// Proximal passes stop when ||R (z_{k+1} - z_k)|| is below this times the scale of R z and g.
 const PASS_TOL: f64 = 1e-13;
 
+/// Whether proximal passes on a fixed active face have converged, from the change chg of the last pass and
+/// prev_chg of the one before (scale: that of R z and g): they contract linearly at the rate rho = chg /
+/// prev_chg, so the distance left to the limit is at most rho / (1 - rho) chg.
+fn passes_converged(chg: f64, prev_chg: f64, scale: f64) -> bool {
+    if prev_chg.is_nan() || prev_chg <= 0.0 {
+        return false;
+    }
+    let rho = chg / prev_chg;
+    rho < 0.5 && chg * rho / (1.0 - rho) <= PASS_TOL * scale
+}
+
 /// Outcome of one run of the active-set iterations.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Outcome {
@@ -118,6 +129,8 @@ pub struct ActiveSetSolver {
     /// R of C (n x n, column-major), and its largest diagonal entry.
     r: Vec<f64>,
     r_max: f64,
+    /// The Tikhonov term's weight eps of a rank-deficient solve (`setup`).
+    eps: f64,
     /// Scratch (n x n, column-major): R^T and its reflections in `null_basis`, the Gram-Schmidt basis of the
     /// active normals in `spans_normal`.
     nb: Vec<f64>,
@@ -1199,6 +1212,60 @@ impl ActiveSetSolver {
         (num, rx.max(norm2(&self.g[..n])))
     }
 
+    /// Pass 1 as one step on the active face, when that step is the whole pass and the last: taken (x and u
+    /// moved, true) when the multipliers stay valid, the pricing scan finds nothing violated, and the passes'
+    /// test then ends them; else x is left as it was (false) and the pass runs in full. zk holds the centre
+    /// x0 = x (pass 0's optimum); `prev_chg` is pass 0's change.
+    ///
+    /// Pass 1 differs from pass 0 only by its centre, so on an unchanged active set its optimum is x0 + dx with
+    /// H_e dx = eps V V^T x0 + N du and N^T dx = 0: with h = R_e^{-T} eps V V^T x0, dx = R_e^{-1} (I - Q Q^T) h
+    /// and du = -R_act^{-1} Q^T h. That is two triangular solves with R_e and two passes over Q in place of the
+    /// full pass's new unconstrained optimum and face solve (its scan stays). Uses zv, rv and tmp2.
+    fn next_pass_on_the_face(&mut self, prev_chg: f64) -> bool {
+        let (n, k, q) = (self.n, self.k_null, self.active.len());
+        if k == 0 {
+            return false;
+        }
+        // h = R_e^{-T} eps V (V^T x).
+        gemv_t(&self.vnull, n, k, &self.x[..n], &mut self.tmp2[..k]);
+        self.zv[..n].fill(0.0);
+        gemv_acc(
+            &self.vnull,
+            n,
+            k,
+            self.eps,
+            &self.tmp2[..k],
+            &mut self.zv[..n],
+        );
+        solve_upper_transpose(&self.re, n, n, &self.re_inv[..n], &mut self.zv);
+        // c = Q^T h, h - Q c, then dx = R_e^{-1} (h - Q c) and -du = R_act^{-1} c.
+        gemv_t(&self.qm, n, q, &self.zv[..n], &mut self.rv[..q]);
+        gemv_acc(&self.qm, n, q, -1.0, &self.rv[..q], &mut self.zv[..n]);
+        solve_upper(&self.re, n, n, &self.re_inv[..n], &mut self.zv);
+        solve_upper(&self.ra, n, q, &self.ra_inv[..q], &mut self.rv);
+        if (self.q_eq..q).any(|j| {
+            let u = self.u[j] - self.rv[j];
+            u.is_nan() || u < 0.0
+        }) {
+            return false;
+        }
+        axpy(1.0, &self.zv[..n], &mut self.x[..n]);
+        // (The scan leaves rv alone; pass_change uses zv and tmp2, and measures x - zk = dx.)
+        let (chg, scale) = if self.most_violated().is_none() {
+            self.pass_change()
+        } else {
+            (f64::NAN, 0.0)
+        };
+        if !(chg <= PASS_TOL * scale || chg == 0.0 || passes_converged(chg, prev_chg, scale)) {
+            self.x[..n].copy_from_slice(&self.zk[..n]);
+            return false;
+        }
+        for j in 0..q {
+            self.u[j] -= self.rv[j];
+        }
+        true
+    }
+
     /// One step of iterative refinement on the active face: with r = rhs_A - N_A^T x, the residual of the active
     /// constraints at x, x += R_e^{-1} Q R_act^{-T} r and u += R_act^{-1} R_act^{-T} r, the correction of
     /// smallest H_e-norm that makes N_A^T x = rhs_A and keeps H_e x - N_A u as it was. With a Tikhonov term
@@ -1281,14 +1348,14 @@ impl ActiveSetSolver {
             // On a fixed active face the passes contract linearly, rate rho estimated from two successive
             // changes; the distance left to the limit is then at most rho / (1 - rho) times this change, and
             // when that is already negligible the confirming pass is skipped.
-            if self.iterations == iterations_before && prev_chg > 0.0 {
-                let rho = chg / prev_chg;
-                if rho < 0.5 && chg * rho / (1.0 - rho) <= PASS_TOL * scale {
-                    break;
-                }
+            if self.iterations == iterations_before && passes_converged(chg, prev_chg, scale) {
+                break;
             }
             prev_chg = chg;
             self.zk[..n].copy_from_slice(&self.x[..n]);
+            if pass == 1 && self.next_pass_on_the_face(prev_chg) {
+                break;
+            }
         }
         if outcome == Outcome::Optimal && rank_def {
             self.refine_on_the_face();
@@ -1712,7 +1779,8 @@ impl ActiveSetSolver {
         out: &mut Solution,
     ) -> Result<(), Error> {
         p.validate_structure()?;
-        let (rank_def, _eps) = self.setup(&p, s);
+        let (rank_def, eps) = self.setup(&p, s);
+        self.eps = eps;
         if !self.factors_finite() {
             p.validate()?;
         }
