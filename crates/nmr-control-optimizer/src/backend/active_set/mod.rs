@@ -129,8 +129,6 @@ pub struct ActiveSetSolver {
     /// R of C (n x n, column-major), and its largest diagonal entry.
     r: Vec<f64>,
     r_max: f64,
-    /// The Tikhonov term's weight eps of a rank-deficient solve (`setup`).
-    eps: f64,
     /// Scratch (n x n, column-major): R^T and its reflections in `null_basis`, the Gram-Schmidt basis of the
     /// active normals in `spans_normal`.
     nb: Vec<f64>,
@@ -1221,6 +1219,8 @@ impl ActiveSetSolver {
     /// H_e dx = eps V V^T x0 + N du and N^T dx = 0: with h = R_e^{-T} eps V V^T x0, dx = R_e^{-1} (I - Q Q^T) h
     /// and du = -R_act^{-1} Q^T h. That is two triangular solves with R_e and two passes over Q in place of the
     /// full pass's new unconstrained optimum and face solve (its scan stays). Uses zv, rv and tmp2.
+    /// (Kept out of `run`: inlined there it moved the code of every solve, rank-deficient or not.)
+    #[inline(never)]
     fn next_pass_on_the_face(&mut self, prev_chg: f64) -> bool {
         let (n, k, q) = (self.n, self.k_null, self.active.len());
         if k == 0 {
@@ -1229,14 +1229,9 @@ impl ActiveSetSolver {
         // h = R_e^{-T} eps V (V^T x).
         gemv_t(&self.vnull, n, k, &self.x[..n], &mut self.tmp2[..k]);
         self.zv[..n].fill(0.0);
-        gemv_acc(
-            &self.vnull,
-            n,
-            k,
-            self.eps,
-            &self.tmp2[..k],
-            &mut self.zv[..n],
-        );
+        // (eps as `setup` chose it: a null basis means R has rows, so r_max > 0.)
+        let eps = TIKHONOV * self.r_max * self.r_max;
+        gemv_acc(&self.vnull, n, k, eps, &self.tmp2[..k], &mut self.zv[..n]);
         solve_upper_transpose(&self.re, n, n, &self.re_inv[..n], &mut self.zv);
         // c = Q^T h, h - Q c, then dx = R_e^{-1} (h - Q c) and -du = R_act^{-1} c.
         gemv_t(&self.qm, n, q, &self.zv[..n], &mut self.rv[..q]);
@@ -1779,8 +1774,7 @@ impl ActiveSetSolver {
         out: &mut Solution,
     ) -> Result<(), Error> {
         p.validate_structure()?;
-        let (rank_def, eps) = self.setup(&p, s);
-        self.eps = eps;
+        let (rank_def, _eps) = self.setup(&p, s);
         if !self.factors_finite() {
             p.validate()?;
         }
