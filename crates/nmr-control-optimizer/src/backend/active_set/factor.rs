@@ -562,13 +562,75 @@ fn solve_upper_right_body<const FUSED: bool>(
     mm: &mut [f64],
     m: usize,
 ) {
-    for j in 0..n {
+    // Two columns of M per pass over the ones solved before: each of those is loaded once for both (the
+    // update is bound by its loads), then column j + 1 takes column j's share.
+    let mut j = 0;
+    while j + 2 <= n {
+        let (done, rest) = mm.split_at_mut(j * m);
+        let (c0, rest) = rest.split_at_mut(m);
+        let c1 = &mut rest[..m];
+        let (r0, r1) = (&r[j * ld..j * ld + j], &r[(j + 1) * ld..(j + 1) * ld + j]);
+        update2::<FUSED>(done, m, j, r0, r1, c0, c1);
+        let (piv0, piv1, r01) = (r[j * ld + j], r[(j + 1) * ld + j + 1], r[(j + 1) * ld + j]);
+        for v in c0.iter_mut() {
+            *v = pivot(*v, piv0, inv, j);
+        }
+        for (v, w) in c1.iter_mut().zip(c0.iter()) {
+            *v = pivot(madd::<FUSED>(-r01, *w, *v), piv1, inv, j + 1);
+        }
+        j += 2;
+    }
+    if j < n {
         let (done, rest) = mm.split_at_mut(j * m);
         let col = &mut rest[..m];
         gemv_acc_body::<FUSED>(done, m, j, -1.0, &r[j * ld..j * ld + j], col);
         let piv = r[j * ld + j];
         for v in col.iter_mut() {
             *v = pivot(*v, piv, inv, j);
+        }
+    }
+}
+
+/// y0 -= sum_k f0[k] col_k and y1 -= sum_k f1[k] col_k over the `ncols` columns of the column-major `a`
+/// (leading dimension `ld`, rows y0.len()): [`gemv_acc_body`] for two right-hand sides at once, each column
+/// loaded once for both (four columns per sweep, then one at a time).
+#[inline(always)]
+fn update2<const FUSED: bool>(
+    a: &[f64],
+    ld: usize,
+    ncols: usize,
+    f0: &[f64],
+    f1: &[f64],
+    y0: &mut [f64],
+    y1: &mut [f64],
+) {
+    let n = y0.len();
+    let y1 = &mut y1[..n];
+    let mut k = 0;
+    while k + 4 <= ncols {
+        let c = |t: usize| &a[(k + t) * ld..(k + t) * ld + n];
+        let (c0, c1, c2, c3) = (c(0), c(1), c(2), c(3));
+        let f = [-f0[k], -f0[k + 1], -f0[k + 2], -f0[k + 3]];
+        let g = [-f1[k], -f1[k + 1], -f1[k + 2], -f1[k + 3]];
+        for i in 0..n {
+            let (x0, x1, x2, x3) = (c0[i], c1[i], c2[i], c3[i]);
+            if FUSED {
+                let t = madd::<true>(f[1], x1, madd::<true>(f[0], x0, y0[i]));
+                y0[i] = madd::<true>(f[3], x3, madd::<true>(f[2], x2, t));
+                let u = madd::<true>(g[1], x1, madd::<true>(g[0], x0, y1[i]));
+                y1[i] = madd::<true>(g[3], x3, madd::<true>(g[2], x2, u));
+            } else {
+                y0[i] += (f[0] * x0 + f[1] * x1) + (f[2] * x2 + f[3] * x3);
+                y1[i] += (g[0] * x0 + g[1] * x1) + (g[2] * x2 + g[3] * x3);
+            }
+        }
+        k += 4;
+    }
+    for k in k..ncols {
+        let (f, g) = (-f0[k], -f1[k]);
+        for ((v0, v1), x) in y0.iter_mut().zip(y1.iter_mut()).zip(&a[k * ld..k * ld + n]) {
+            *v0 = madd::<FUSED>(f, *x, *v0);
+            *v1 = madd::<FUSED>(g, *x, *v1);
         }
     }
 }
