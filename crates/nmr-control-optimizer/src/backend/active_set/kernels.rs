@@ -226,9 +226,76 @@ pub fn dot4_lanes(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> 
     s
 }
 
-/// [`dot4_lanes`] in AVX2 instructions, the same operations in the same order (no FMA), so the same bits: one
-/// 256-bit accumulator per sum, lane l on entries i = l mod 4; the horizontal adds pair lanes 0 + 1 and 2 + 3 of
-/// every sum, and the two 128-bit halves are added last, which is `lane_sum`'s order.
+/// [`dot4_lanes`] in AVX2 instructions, the same operations in the same order, so the same bits: one 256-bit
+/// accumulator per sum, lane l on entries i = l mod 4; the horizontal adds pair lanes 0 + 1 and 2 + 3 of every
+/// sum, and the two 128-bit halves are added last, which is `lane_sum`'s order. FUSED: each product is added
+/// with one rounding (FMA), the same sums otherwise.
+///
+/// # Safety
+/// The CPU must support AVX2, and FMA when FUSED; the caller is compiled with them ([`dot4_avx2`],
+/// [`dot4_fma`]), so that the intrinsics inline.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn dot4_x86<const FUSED: bool>(
+    v: &[f64],
+    c0: &[f64],
+    c1: &[f64],
+    c2: &[f64],
+    c3: &[f64],
+) -> [f64; 4] {
+    use std::arch::x86_64::{
+        __m256d, _mm256_add_pd, _mm256_fmadd_pd, _mm256_hadd_pd, _mm256_loadu_pd, _mm256_mul_pd,
+        _mm256_permute2f128_pd, _mm256_set_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd,
+    };
+    // acc + a b, rounded once when FUSED.
+    // SAFETY (for the intrinsics here and below): the caller's target features, as documented.
+    let madd = |a: __m256d, b: __m256d, acc: __m256d| unsafe {
+        if FUSED {
+            _mm256_fmadd_pd(a, b, acc)
+        } else {
+            _mm256_add_pd(acc, _mm256_mul_pd(a, b))
+        }
+    };
+    let n = v.len();
+    let (c0, c1, c2, c3) = (&c0[..n], &c1[..n], &c2[..n], &c3[..n]);
+    let full = n - n % L;
+    // SAFETY: as above; every load is at i + 4 <= full <= n, the length of v and of each (re-sliced) c_k.
+    unsafe {
+        let (mut a0, mut a1, mut a2, mut a3) = (
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+        );
+        let mut i = 0;
+        while i < full {
+            let vv = _mm256_loadu_pd(v.as_ptr().add(i));
+            a0 = madd(vv, _mm256_loadu_pd(c0.as_ptr().add(i)), a0);
+            a1 = madd(vv, _mm256_loadu_pd(c1.as_ptr().add(i)), a1);
+            a2 = madd(vv, _mm256_loadu_pd(c2.as_ptr().add(i)), a2);
+            a3 = madd(vv, _mm256_loadu_pd(c3.as_ptr().add(i)), a3);
+            i += L;
+        }
+        // h01 = [a0 l0+l1, a1 l0+l1, a0 l2+l3, a1 l2+l3], h23 likewise; lo + hi = [s0, s1, s2, s3].
+        let h01 = _mm256_hadd_pd(a0, a1);
+        let h23 = _mm256_hadd_pd(a2, a3);
+        let lo = _mm256_permute2f128_pd::<0x20>(h01, h23);
+        let hi = _mm256_permute2f128_pd::<0x31>(h01, h23);
+        // The remainder, still one vector of the four sums (entry i of each column gathered into one
+        // register): storing the sums and adding to them one by one would stall on reloading parts of the
+        // vector store.
+        let mut sums = _mm256_add_pd(lo, hi);
+        for i in full..n {
+            let ci = _mm256_set_pd(c3[i], c2[i], c1[i], c0[i]);
+            sums = madd(_mm256_set1_pd(v[i]), ci, sums);
+        }
+        let mut s = [0.0; 4];
+        _mm256_storeu_pd(s.as_mut_ptr(), sums);
+        s
+    }
+}
+
+/// [`dot4_x86`] compiled with AVX2.
 ///
 /// # Safety
 /// The CPU must support AVX2.
@@ -236,50 +303,11 @@ pub fn dot4_lanes(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> 
 #[target_feature(enable = "avx2")]
 #[inline]
 unsafe fn dot4_avx2(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> [f64; 4] {
-    use std::arch::x86_64::{
-        _mm256_add_pd, _mm256_hadd_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_permute2f128_pd,
-        _mm256_set_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd,
-    };
-    let n = v.len();
-    let (c0, c1, c2, c3) = (&c0[..n], &c1[..n], &c2[..n], &c3[..n]);
-    let full = n - n % L;
-    let (mut a0, mut a1, mut a2, mut a3) = (
-        _mm256_setzero_pd(),
-        _mm256_setzero_pd(),
-        _mm256_setzero_pd(),
-        _mm256_setzero_pd(),
-    );
-    let mut i = 0;
-    while i < full {
-        // SAFETY: i + 4 <= full <= n, the length of v and of each (re-sliced) c_k.
-        unsafe {
-            let vv = _mm256_loadu_pd(v.as_ptr().add(i));
-            a0 = _mm256_add_pd(a0, _mm256_mul_pd(vv, _mm256_loadu_pd(c0.as_ptr().add(i))));
-            a1 = _mm256_add_pd(a1, _mm256_mul_pd(vv, _mm256_loadu_pd(c1.as_ptr().add(i))));
-            a2 = _mm256_add_pd(a2, _mm256_mul_pd(vv, _mm256_loadu_pd(c2.as_ptr().add(i))));
-            a3 = _mm256_add_pd(a3, _mm256_mul_pd(vv, _mm256_loadu_pd(c3.as_ptr().add(i))));
-        }
-        i += L;
-    }
-    // h01 = [a0 l0+l1, a1 l0+l1, a0 l2+l3, a1 l2+l3], h23 likewise; lo + hi = [s0, s1, s2, s3].
-    let h01 = _mm256_hadd_pd(a0, a1);
-    let h23 = _mm256_hadd_pd(a2, a3);
-    let lo = _mm256_permute2f128_pd::<0x20>(h01, h23);
-    let hi = _mm256_permute2f128_pd::<0x31>(h01, h23);
-    // The remainder, still one vector of the four sums (entry i of each column gathered into one register):
-    // storing the sums and adding to them one by one would stall on reloading parts of the vector store.
-    let mut sums = _mm256_add_pd(lo, hi);
-    for i in full..n {
-        let ci = _mm256_set_pd(c3[i], c2[i], c1[i], c0[i]);
-        sums = _mm256_add_pd(sums, _mm256_mul_pd(_mm256_set1_pd(v[i]), ci));
-    }
-    let mut s = [0.0; 4];
-    // SAFETY: s has four entries.
-    unsafe { _mm256_storeu_pd(s.as_mut_ptr(), sums) };
-    s
+    // SAFETY: this function's features are dot4_x86's requirement.
+    unsafe { dot4_x86::<false>(v, c0, c1, c2, c3) }
 }
 
-/// [`dot4_avx2`] with fused multiply-adds: the same sums in the same order, each product added with one rounding.
+/// [`dot4_x86`] with fused multiply-adds, compiled with AVX2 and FMA.
 ///
 /// # Safety
 /// The CPU must support AVX2 and FMA.
@@ -287,47 +315,8 @@ unsafe fn dot4_avx2(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -
 #[target_feature(enable = "avx2,fma")]
 #[inline]
 unsafe fn dot4_fma(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> [f64; 4] {
-    use std::arch::x86_64::{
-        _mm256_add_pd, _mm256_fmadd_pd, _mm256_hadd_pd, _mm256_loadu_pd, _mm256_permute2f128_pd,
-        _mm256_set_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd,
-    };
-    let n = v.len();
-    let (c0, c1, c2, c3) = (&c0[..n], &c1[..n], &c2[..n], &c3[..n]);
-    let full = n - n % L;
-    let (mut a0, mut a1, mut a2, mut a3) = (
-        _mm256_setzero_pd(),
-        _mm256_setzero_pd(),
-        _mm256_setzero_pd(),
-        _mm256_setzero_pd(),
-    );
-    let mut i = 0;
-    while i < full {
-        // SAFETY: i + 4 <= full <= n, the length of v and of each (re-sliced) c_k.
-        unsafe {
-            let vv = _mm256_loadu_pd(v.as_ptr().add(i));
-            a0 = _mm256_fmadd_pd(vv, _mm256_loadu_pd(c0.as_ptr().add(i)), a0);
-            a1 = _mm256_fmadd_pd(vv, _mm256_loadu_pd(c1.as_ptr().add(i)), a1);
-            a2 = _mm256_fmadd_pd(vv, _mm256_loadu_pd(c2.as_ptr().add(i)), a2);
-            a3 = _mm256_fmadd_pd(vv, _mm256_loadu_pd(c3.as_ptr().add(i)), a3);
-        }
-        i += L;
-    }
-    // h01 = [a0 l0+l1, a1 l0+l1, a0 l2+l3, a1 l2+l3], h23 likewise; lo + hi = [s0, s1, s2, s3].
-    let h01 = _mm256_hadd_pd(a0, a1);
-    let h23 = _mm256_hadd_pd(a2, a3);
-    let lo = _mm256_permute2f128_pd::<0x20>(h01, h23);
-    let hi = _mm256_permute2f128_pd::<0x31>(h01, h23);
-    // The remainder, still one vector of the four sums (entry i of each column gathered into one register):
-    // storing the sums and adding to them one by one would stall on reloading parts of the vector store.
-    let mut sums = _mm256_add_pd(lo, hi);
-    for i in full..n {
-        let ci = _mm256_set_pd(c3[i], c2[i], c1[i], c0[i]);
-        sums = _mm256_fmadd_pd(_mm256_set1_pd(v[i]), ci, sums);
-    }
-    let mut s = [0.0; 4];
-    // SAFETY: s has four entries.
-    unsafe { _mm256_storeu_pd(s.as_mut_ptr(), sums) };
-    s
+    // SAFETY: this function's features are dot4_x86's requirement.
+    unsafe { dot4_x86::<true>(v, c0, c1, c2, c3) }
 }
 
 /// The Gram matrix of the NC (<= 8) columns of the column-major m-row `c`: `a[j][k] = c_k . c_j` for k < 4, and
