@@ -15,13 +15,14 @@
 //! (`is_x86_feature_detected!`, a cached flag). Both versions do the same multiplications and additions in the
 //! same order, so they return bit-identical results (a test checks it).
 //!
-//! **Fused multiply-adds in the hottest kernels.** The long vector kernels that dominate a large solve (the
-//! column updates of [`gemv_acc`], the dot products of [`gemv_t`], the triangular solves built on them) have a
-//! third version, with AVX2 and FMA, that computes each `a * b + c` with one rounding ([`madd`]): 0.87-0.91x the
-//! time of a dense n = 40 solve. It runs when the CPU has FMA (every x86-64 with AVX2 since 2013 does), so a
-//! solve's last bits then differ from the same solve on a CPU without it (they agree to rounding; FMA is the more
-//! accurate). Runs on one machine are always reproducible. The cargo feature `reproducible` turns the FMA
-//! version off, for bit-identical results on every x86-64 machine. ([`fused`] says which one runs.)
+//! **Fused multiply-adds in the hottest kernels.** The long vector kernels that dominate a large solve (the column
+//! updates of [`gemv_acc`], the dot products of [`gemv_t`], the triangular solves built on them, the Householder
+//! QR's long columns) have a third version, with AVX2 and FMA, that computes each `a * b + c` with one rounding
+//! ([`madd`]): the dense n = 40 solves took about 0.85-0.90x the time with it. It runs when the CPU has FMA (every
+//! x86-64 with AVX2 since 2013 does), so a solve's last bits then differ from the same solve on a CPU without it
+//! (they agree to rounding; FMA is the more accurate). Runs on one machine are always reproducible. The cargo
+//! feature `reproducible` turns the FMA version off, for bit-identical results on every x86-64 machine. ([`fused`]
+//! says which one runs.)
 
 /// Defines `pub fn $name` as a run-time choice between `$body` compiled for the baseline target and compiled
 /// with AVX2 (x86-64 only; elsewhere the baseline alone). `$body` must be `#[inline(always)]` so that it and the
