@@ -549,8 +549,8 @@ simd_dispatch! {
 
 /// Solves M R = B in place for the m x n column-major M (leading dimension m; B on entry), R upper triangular
 /// n x n (column-major, leading dimension ld): row i of M is then R^{-T} applied to row i of B, for all m rows
-/// at once. Column j of M is (B_j - sum_{k<j} R_kj M_k) / R_jj, a column update of length m per solved column
-/// (four columns per sweep, [`gemv_acc_body`]): the same substitution as m calls of
+/// at once. Column j of M is (B_j - sum_{k<j} R_kj M_k) / R_jj, column updates of length m, two solved columns
+/// per pass over the earlier ones ([`update2`], four of those per sweep): the same substitution as m calls of
 /// [`solve_upper_transpose`], in long contiguous updates instead of m short dot products per column. A zero
 /// pivot gives a zero column (as [`pivot`]).
 #[inline(always)]
@@ -845,7 +845,6 @@ fn reflect_rows_in(
         fill(l, row);
     }
     for j in 0..n {
-        // The scale of x, against over- and underflow of its squares (1 when they are safe).
         let x0 = rt[j * n + j];
         let mut sigma = 0.0;
         for row in rows.chunks_exact(n) {
@@ -855,6 +854,7 @@ fn reflect_rows_in(
             // Nothing to fold in at this pivot.
             continue;
         }
+        // The scale of x, against over- and underflow of its squares (1 when they are safe).
         let ss = x0 * x0 + sigma;
         let m = if (SAFE_SQ_MIN..=SAFE_SQ_MAX).contains(&ss) {
             1.0
@@ -1196,8 +1196,8 @@ pub fn rotate_columns(m: &mut [f64], ld: usize, a: usize, b: usize, c: f64, s: f
 
 #[cfg(test)]
 mod tests {
-    use super::super::kernels::fused;
     use super::super::kernels::tests::data;
+    use super::super::kernels::tests::running_version;
     use super::*;
 
     /// An upper triangular n x n matrix (leading dimension ld) with a well-scaled diagonal.
@@ -1427,11 +1427,7 @@ mod tests {
                 let (mut h1, mut h2) = (c.clone(), c.clone());
                 householder_qr(&mut h1, m, n + 1, n);
                 // (The dispatched version has the bits of the body in the version that runs, `fused`.)
-                if fused() {
-                    householder_qr_sized::<true>(&mut h2, m, n + 1, n);
-                } else {
-                    householder_qr_sized::<false>(&mut h2, m, n + 1, n);
-                }
+                running_version!(householder_qr_sized(&mut h2, m, n + 1, n));
                 assert_eq!(h1, h2, "householder m={m} n={n}");
                 let (mut r1, mut r2) = (vec![0.0; n * n], vec![0.0; n * n]);
                 let (mut q1, mut q2) = (vec![0.0; n], vec![0.0; n]);
@@ -1467,11 +1463,7 @@ mod tests {
             for inv in invs {
                 let (mut x1, mut x2) = (b.clone(), b.clone());
                 solve_upper(&r, ld, n, inv, &mut x1);
-                if fused() {
-                    solve_upper_body::<true>(&r, ld, n, inv, &mut x2);
-                } else {
-                    solve_upper_body::<false>(&r, ld, n, inv, &mut x2);
-                }
+                running_version!(solve_upper_body(&r, ld, n, inv, &mut x2));
                 assert_eq!(x1, x2, "solve_upper n={n}");
                 // And it solves: R x = b.
                 for i in 0..n {
@@ -1595,11 +1587,7 @@ mod tests {
                 }
                 let (mut m1, mut m2) = (bm.clone(), bm.clone());
                 solve_upper_right(&r, ld, n, inv, &mut m1, rows);
-                if fused() {
-                    solve_upper_right_body::<true>(&r, ld, n, inv, &mut m2, rows);
-                } else {
-                    solve_upper_right_body::<false>(&r, ld, n, inv, &mut m2, rows);
-                }
+                running_version!(solve_upper_right_body(&r, ld, n, inv, &mut m2, rows));
                 assert_eq!(m1, m2, "solve_upper_right n={n} rows={rows}");
                 for i in 0..rows {
                     let mut y: Vec<f64> = (0..n).map(|j| bm[j * rows + i]).collect();

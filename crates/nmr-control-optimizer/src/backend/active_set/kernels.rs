@@ -639,6 +639,19 @@ pub fn orthogonalize(
 pub(super) mod tests {
     use super::*;
 
+    /// `$body::<true>(..)` or `$body::<false>(..)`: a fused-generic body in the version its dispatched kernel
+    /// runs ([`fused`]), whose bits the dispatched kernel must have.
+    macro_rules! running_version {
+        ($body:ident($($arg:expr),* $(,)?)) => {
+            if $crate::backend::active_set::kernels::fused() {
+                $body::<true>($($arg),*)
+            } else {
+                $body::<false>($($arg),*)
+            }
+        };
+    }
+    pub(crate) use running_version;
+
     /// Deterministic pseudo-random entries of mixed signs and magnitudes.
     pub fn data(len: usize, seed: u64) -> Vec<f64> {
         let mut s = seed
@@ -711,11 +724,7 @@ pub(super) mod tests {
                 let v = data(n, n as u64);
                 let (mut o1, mut o2) = (vec![0.0; ncols], vec![0.0; ncols]);
                 gemv_t(&a, ld, ncols, &v, &mut o1);
-                if fused() {
-                    gemv_t_body::<true>(&a, ld, ncols, &v, &mut o2);
-                } else {
-                    gemv_t_body::<false>(&a, ld, ncols, &v, &mut o2);
-                }
+                running_version!(gemv_t_body(&a, ld, ncols, &v, &mut o2));
                 assert_eq!(o1, o2, "gemv_t n={n} ncols={ncols}");
                 for (k, o) in o1.iter().enumerate() {
                     let plain: f64 = (0..n).map(|i| a[k * ld + i] * v[i]).sum();
@@ -727,11 +736,7 @@ pub(super) mod tests {
                 let coef = data(ncols, 7);
                 let (mut y1, mut y2) = (v.clone(), v.clone());
                 gemv_acc(&a, ld, ncols, -0.5, &coef, &mut y1);
-                if fused() {
-                    gemv_acc_body::<true>(&a, ld, ncols, -0.5, &coef, &mut y2);
-                } else {
-                    gemv_acc_body::<false>(&a, ld, ncols, -0.5, &coef, &mut y2);
-                }
+                running_version!(gemv_acc_body(&a, ld, ncols, -0.5, &coef, &mut y2));
                 assert_eq!(y1, y2, "gemv_acc n={n} ncols={ncols}");
                 for (i, y) in y1.iter().enumerate() {
                     let plain: f64 =

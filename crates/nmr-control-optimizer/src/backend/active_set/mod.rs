@@ -98,15 +98,28 @@ const Y_VIOLATED_DIV: usize = 4;
 /// Proximal passes stop when ||R (z_{k+1} - z_k)|| is below this times the scale of R z and g.
 const PASS_TOL: f64 = 1e-13;
 
-/// Whether proximal passes on a fixed active face have converged, from the change chg of the last pass and
-/// prev_chg of the one before (scale: that of R z and g): they contract linearly at the rate rho = chg /
-/// prev_chg, so the distance left to the limit is at most rho / (1 - rho) chg.
-fn passes_converged(chg: f64, prev_chg: f64, scale: f64) -> bool {
-    if prev_chg.is_nan() || prev_chg <= 0.0 {
+/// Whether the proximal passes are done, from the change chg of the last pass, prev_chg of the one before
+/// (0 for none) and the scale of R z and g: when chg is negligible, or, on a fixed active face (`same_face`),
+/// when the passes contract linearly at the rate rho = chg / prev_chg and the distance left to the limit, at
+/// most rho / (1 - rho) chg, is already negligible (the confirming pass is then skipped).
+fn passes_done(chg: f64, prev_chg: f64, scale: f64, same_face: bool) -> bool {
+    if chg <= PASS_TOL * scale || chg == 0.0 {
+        return true;
+    }
+    if !same_face || prev_chg.is_nan() || prev_chg <= 0.0 {
         return false;
     }
     let rho = chg / prev_chg;
     rho < 0.5 && chg * rho / (1.0 - rho) <= PASS_TOL * scale
+}
+
+/// The weight eps of the Tikhonov term for R's largest column norm rmax (1 with no objective).
+fn tikhonov_eps(rmax: f64) -> f64 {
+    if rmax == 0.0 {
+        1.0
+    } else {
+        TIKHONOV * rmax * rmax
+    }
 }
 
 /// Outcome of one run of the active-set iterations.
@@ -926,11 +939,7 @@ impl ActiveSetSolver {
         }
         let rank_def = n > 0 && (rmax == 0.0 || rmin <= s.rank_tolerance * rmax);
         self.r_max = rmax;
-        let eps = if rmax == 0.0 {
-            1.0
-        } else {
-            TIKHONOV * rmax * rmax
-        };
+        let eps = tikhonov_eps(rmax);
         grow(&mut self.re, n * n);
         self.re.copy_from_slice(&self.r);
         grow(&mut self.tmp, n.max(me) + n + 1);
@@ -1222,7 +1231,9 @@ impl ActiveSetSolver {
     /// H_e dx = eps V V^T x0 + N du and N^T dx = 0: with h = R_e^{-T} eps V V^T x0, dx = R_e^{-1} (I - Q Q^T) h
     /// and du = -R_act^{-1} Q^T h. That is two triangular solves with R_e and two passes over Q in place of the
     /// full pass's new unconstrained optimum and face solve (its scan stays). Uses zv, rv and tmp2.
-    /// (Kept out of `run`: inlined there it moved the code of every solve, rank-deficient or not.)
+    /// (Kept out of `run`, which every solve runs: with it inlined there the full-rank n = 7 problems took
+    /// 1.04-1.06x the time. This alone left them at 1.035-1.058x; with eps recomputed rather than kept in a
+    /// field of its own as well, a noisy 5-round run put them at 0.97-1.02x.)
     #[inline(never)]
     fn next_pass_on_the_face(&mut self, prev_chg: f64) -> bool {
         let (n, k, q) = (self.n, self.k_null, self.active.len());
@@ -1232,8 +1243,7 @@ impl ActiveSetSolver {
         // h = R_e^{-T} eps V (V^T x).
         gemv_t(&self.vnull, n, k, &self.x[..n], &mut self.tmp2[..k]);
         self.zv[..n].fill(0.0);
-        // (eps as `setup` chose it: a null basis means R has rows, so r_max > 0.)
-        let eps = TIKHONOV * self.r_max * self.r_max;
+        let eps = tikhonov_eps(self.r_max);
         gemv_acc(&self.vnull, n, k, eps, &self.tmp2[..k], &mut self.zv[..n]);
         solve_upper_transpose(&self.re, n, n, &self.re_inv[..n], &mut self.zv);
         // c = Q^T h, h - Q c, then dx = R_e^{-1} (h - Q c) and -du = R_act^{-1} c.
@@ -1249,12 +1259,11 @@ impl ActiveSetSolver {
         }
         axpy(1.0, &self.zv[..n], &mut self.x[..n]);
         // (The scan leaves rv alone; pass_change uses zv and tmp2, and measures x - zk = dx.)
-        let (chg, scale) = if self.most_violated().is_none() {
-            self.pass_change()
-        } else {
-            (f64::NAN, 0.0)
+        let done = self.most_violated().is_none() && {
+            let (chg, scale) = self.pass_change();
+            passes_done(chg, prev_chg, scale, true)
         };
-        if !(chg <= PASS_TOL * scale || chg == 0.0 || passes_converged(chg, prev_chg, scale)) {
+        if !done {
             self.x[..n].copy_from_slice(&self.zk[..n]);
             return false;
         }
@@ -1340,13 +1349,8 @@ impl ActiveSetSolver {
             }
             let (chg, scale) = self.pass_change();
             pass += 1;
-            if chg <= PASS_TOL * scale || chg == 0.0 || pass >= MAX_PASSES {
-                break;
-            }
-            // On a fixed active face the passes contract linearly, rate rho estimated from two successive
-            // changes; the distance left to the limit is then at most rho / (1 - rho) times this change, and
-            // when that is already negligible the confirming pass is skipped.
-            if self.iterations == iterations_before && passes_converged(chg, prev_chg, scale) {
+            let same_face = self.iterations == iterations_before;
+            if pass >= MAX_PASSES || passes_done(chg, prev_chg, scale, same_face) {
                 break;
             }
             prev_chg = chg;
