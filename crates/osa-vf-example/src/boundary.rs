@@ -150,6 +150,16 @@ impl Boundary {
         out
     }
 
+    /// The unit of [`distance`](Self::distance): "m" for the Cartesian ones and the trocar, "rad" for joint
+    /// limits, "rad/s" for joint velocity limits.
+    pub fn unit(&self) -> &'static str {
+        match self.shape {
+            Shape::JointLimits { .. } => "rad",
+            Shape::JointVelocity { .. } => "rad/s",
+            _ => "m",
+        }
+    }
+
     /// The signed distance of a point to a Cartesian boundary (positive: allowed); `None` for the others.
     pub fn point_distance(&self, p: &Vector3<f64>) -> Option<f64> {
         Some(match &self.shape {

@@ -29,6 +29,14 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
+    /// A run option (the command line's or [`RunOptions`](crate::RunOptions)') is out of range.
+    #[error("option `{option}`: {message}")]
+    InvalidOption {
+        /// The option.
+        option: &'static str,
+        /// What is wrong.
+        message: String,
+    },
     /// A file could not be read or written.
     #[error("{}: {source}", path.display())]
     Io {

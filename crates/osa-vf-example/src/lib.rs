@@ -8,10 +8,14 @@
 //! - [`scenario`]: the JSON scenario files (`examples/scenarios/*.json`).
 //! - [`build`]: scenario constraints -> the fixture library's fixtures, added to a controller.
 //! - [`sim`]: the loop ([`Simulation`]: one cycle at a time, for benchmarks); [`boundary`]: the boundaries measured independently of the fixtures' rows.
-//! - [`report`]: the table, the CSV log, the SVG plots, the JSON summary.
+//! - [`report`]: the table, the CSV log, the JSON summary; [`plot`]: the SVG plots.
+//! - [`fuzzing`]: a scenario file's bytes through load and a short run, with the invariants checked (for a
+//!   fuzz target and the deterministic input test).
 
 pub mod boundary;
 pub mod build;
+pub mod fuzzing;
+pub mod plot;
 pub mod report;
 pub mod robot;
 pub mod scenario;

@@ -3,14 +3,14 @@
 //! `cargo run --release -p osa-vf-example` plays the shipped scenarios in sequence (teleoperation,
 //! cooperative, surgical, conflict, conflict-softened); `-- --scenario NAME|FILE` plays one.
 
-use std::io::Write as _;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Parser;
 use nmr_control_optimizer::BackendKind;
 use osa_vf_example::report::{self, Summary};
-use osa_vf_example::scenario::BUILTIN;
+use osa_vf_example::scenario::{BUILTIN, MAX_CYCLES};
 use osa_vf_example::sim::run_scenario_with_progress;
 use osa_vf_example::{RunOptions, Scenario};
 
@@ -23,16 +23,18 @@ struct Cli {
     /// scenario file; repeat to play several. Default: all shipped scenarios in sequence.
     #[arg(long, short)]
     scenario: Vec<String>,
-    /// Cycles per scenario (default: each scenario's own).
-    #[arg(long)]
-    cycles: Option<usize>,
+    /// Cycles per scenario (default: each scenario's own), at most 1000000.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=MAX_CYCLES as u64))]
+    cycles: Option<u64>,
     /// Output directory for the CSV logs and SVG plots.
     #[arg(long, default_value = "out")]
     out: PathBuf,
     /// Print the summaries as JSON on stdout instead of the table.
     #[arg(long)]
     json: bool,
-    /// The solver backend: active-set (the native solver, default) or clarabel.
+    /// The solver backend: active-set (the native solver, default), clarabel (the interior-point solver),
+    /// or auto (the active-set solver up to 200 variables, Clarabel above; the example's 7 joints always
+    /// get the active-set solver).
     #[arg(long, value_parser = ["active-set", "clarabel", "auto"])]
     backend: Option<String>,
     /// No progress line on stderr.
@@ -61,22 +63,29 @@ fn run(cli: &Cli) -> Result<bool, osa_vf_example::Error> {
         _ => BackendKind::ActiveSet,
     });
     let options = RunOptions {
-        cycles: cli.cycles,
+        cycles: cli.cycles.map(|c| c as usize),
         backend,
     };
     let mut summaries = Vec::new();
     let mut all_ok = true;
     for (i, s) in scenarios.iter().enumerate() {
         let label = format!("[{}/{}] {}", i + 1, scenarios.len(), s.name);
+        // indicatif draws only on a terminal: piped or redirected stderr gets no `\r` updates.
+        let bar = if cli.quiet {
+            ProgressBar::hidden()
+        } else {
+            ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr())
+        };
+        bar.set_style(
+            ProgressStyle::with_template("{msg}: cycle {pos:>7}/{len} ({percent:>3}%)")
+                .expect("a valid template"),
+        );
+        bar.set_message(label);
         let result = run_scenario_with_progress(s, &options, |k, n| {
-            if !cli.quiet {
-                eprint!("\r{label}: cycle {k:>7}/{n} ({:>3}%)", 100 * k / n.max(1));
-                let _ = std::io::stderr().flush();
-            }
+            bar.set_length(n as u64);
+            bar.set_position(k as u64);
         })?;
-        if !cli.quiet {
-            eprintln!();
-        }
+        bar.finish();
         let csv = report::write_csv(&result, &cli.out)?;
         let svg = report::write_svg(&result, &cli.out)?;
         if !cli.quiet {

@@ -4,10 +4,10 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use plotters::prelude::*;
 use serde::Serialize;
 
 use crate::Error;
+use crate::scenario::check_name;
 use crate::sim::{CycleRecord, RunResult};
 
 /// The numbers of one run.
@@ -32,7 +32,7 @@ pub struct Summary {
     /// The boundary of the worst violation.
     pub worst_boundary: Option<String>,
     /// Each boundary's smallest distance over the run.
-    pub min_distances: Vec<(String, f64)>,
+    pub min_distances: Vec<Closest>,
     /// Time per cycle in Controller::step (us): median.
     pub step_us_p50: f64,
     /// 99th percentile.
@@ -59,6 +59,17 @@ pub struct Summary {
     pub statuses: Vec<(String, usize)>,
     /// The first failure: cycle, why, the fixtures named, the command.
     pub first_failure: Option<String>,
+}
+
+/// A boundary's closest approach over a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Closest {
+    /// The boundary (its fixture's name).
+    pub boundary: String,
+    /// The smallest signed distance (negative: crossed), in `unit`.
+    pub distance: f64,
+    /// "m", "rad" or "rad/s".
+    pub unit: &'static str,
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -109,8 +120,12 @@ impl Summary {
             judged_cycles: judged.len(),
             worst_violation: worst,
             worst_boundary: wb.map(str::to_string),
-            min_distances: (0..r.boundaries.len())
-                .map(|b| (r.boundaries[b].clone(), r.min_distance(b)))
+            min_distances: (0..if r.records.is_empty() { 0 } else { r.boundaries.len() })
+                .map(|b| Closest {
+                    boundary: r.boundaries[b].clone(),
+                    distance: r.min_distance(b),
+                    unit: r.boundary_shapes.get(b).map_or("m", |s| s.unit()),
+                })
                 .collect(),
             step_us_p50: percentile(&times, 0.5),
             step_us_p99: percentile(&times, 0.99),
@@ -137,31 +152,69 @@ impl Summary {
     }
 }
 
-fn mm(v: Option<f64>) -> String {
-    v.map(|x| format!("{:.3} mm", x * 1e3))
-        .unwrap_or_else(|| "-".into())
+/// A number in short form: plain for ordinary magnitudes, in scientific notation when very large or small
+/// (1e308, not 309 digits); zero without a sign.
+pub fn short(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if !v.is_finite() || (1e-4..1e6).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
 }
 
-/// The table of one or more runs, as text.
+/// `v` with `decimals` decimals; scientific beyond 1e6, and never `-0.000`.
+fn fixed(v: f64, decimals: usize) -> String {
+    if v.is_finite() && v.abs() >= 1e6 {
+        return format!("{v:.3e}");
+    }
+    let s = format!("{v:.decimals$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => s,
+    }
+}
+
+/// A distance in the unit the table shows it in: m as mm, rad as mrad, rad/s as mrad/s.
+fn in_table_unit(v: f64, unit: &str) -> String {
+    let shown = match unit {
+        "rad" => "mrad",
+        "rad/s" => "mrad/s",
+        _ => "mm",
+    };
+    format!("{} {shown}", fixed(v * 1e3, 3))
+}
+
+fn mm(v: Option<f64>) -> String {
+    v.map(|x| fixed(x * 1e3, 3)).unwrap_or_else(|| "-".into())
+}
+
+/// The table of one or more runs, as text. Lengths are in mm and times in microseconds (the JSON summary
+/// keeps SI units: m, rad, s); each column is as wide as its widest cell.
 pub fn table(summaries: &[Summary]) -> String {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "{:<18} {:>6} {:>6} {:>22} {:>24} {:>26} {:>18} {:>10}  statuses",
+    let header = [
         "scenario",
         "cycles",
         "failed",
-        "tracking rms / max",
+        "tracking rms / max (mm)",
         "worst violation",
         "step us p50 / p99 / max",
-        "fill / solve p50",
-        "iters avg/max"
-    );
+        "fill / solve us p50",
+        "iters avg/max",
+        "statuses",
+    ];
+    let mut rows: Vec<[String; 9]> = Vec::with_capacity(summaries.len());
     for m in summaries {
         let viol = if m.worst_violation > 0.0 {
+            let unit = m
+                .min_distances
+                .iter()
+                .find(|c| Some(&c.boundary) == m.worst_boundary.as_ref())
+                .map_or("m", |c| c.unit);
             format!(
-                "{:.4} mm ({})",
-                m.worst_violation * 1e3,
+                "{} ({})",
+                in_table_unit(m.worst_violation, unit),
                 m.worst_boundary.as_deref().unwrap_or("?")
             )
         } else {
@@ -172,35 +225,54 @@ pub fn table(summaries: &[Summary]) -> String {
             .iter()
             .map(|(s, n)| format!("{s} x{n}"))
             .collect();
-        let _ = writeln!(
-            s,
-            "{:<18} {:>6} {:>6} {:>22} {:>24} {:>26} {:>18} {:>10}  {}",
-            m.name,
-            m.cycles,
-            m.failed_cycles,
+        rows.push([
+            m.name.clone(),
+            m.cycles.to_string(),
+            m.failed_cycles.to_string(),
             format!("{} / {}", mm(m.tracking_rms), mm(m.tracking_max)),
             viol,
             format!(
-                "{:.1} / {:.1} / {:.1}",
-                m.step_us_p50, m.step_us_p99, m.step_us_max
+                "{} / {} / {}",
+                fixed(m.step_us_p50, 1),
+                fixed(m.step_us_p99, 1),
+                fixed(m.step_us_max, 1)
             ),
-            format!("{:.1} / {:.1}", m.fill_us_p50, m.solve_us_p50),
-            format!("{:.1}/{}", m.iterations_mean, m.iterations_max),
-            statuses.join(", ")
-        );
+            format!("{} / {}", fixed(m.fill_us_p50, 1), fixed(m.solve_us_p50, 1)),
+            format!("{}/{}", fixed(m.iterations_mean, 1), m.iterations_max),
+            statuses.join(", "),
+        ]);
+    }
+    let mut width = header.map(str::len);
+    for r in &rows {
+        for (w, c) in width.iter_mut().zip(r) {
+            *w = (*w).max(c.chars().count());
+        }
+    }
+    let mut s = String::new();
+    let line = |s: &mut String, cells: &[&str]| {
+        for (i, c) in cells.iter().enumerate() {
+            let w = width[i];
+            let _ = match i {
+                0 => write!(s, "{c:<w$}"),
+                8 => write!(s, "  {c}"),
+                _ => write!(s, " {c:>w$}"),
+            };
+        }
+        s.push('\n');
+    };
+    line(&mut s, &header);
+    for r in &rows {
+        line(&mut s, &r.each_ref().map(String::as_str));
     }
     for m in summaries {
         let d: Vec<String> = m
             .min_distances
             .iter()
-            .map(|(n, d)| format!("{n} {:.3}", d * 1e3))
+            .map(|c| format!("{} {}", c.boundary, in_table_unit(c.distance, c.unit)))
             .collect();
-        let _ = writeln!(
-            s,
-            "  {}: closest approach (mm or mrad, mrad/s): {}",
-            m.name,
-            d.join(", ")
-        );
+        if !d.is_empty() {
+            let _ = writeln!(s, "  {}: closest approach: {}", m.name, d.join(", "));
+        }
         if let Some(f) = &m.first_failure {
             let _ = writeln!(s, "  {}: failure report: {f}", m.name);
         }
@@ -215,37 +287,77 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
     }
 }
 
-/// Writes the CSV log of every cycle to `dir/NAME.csv` and returns the path.
-pub fn write_csv(r: &RunResult, dir: &Path) -> Result<PathBuf, Error> {
-    let path = dir.join(format!("{}.csv", r.name));
-    let mut s = String::with_capacity(r.records.len() * 176);
-    s.push_str("cycle,t,status,iterations,step_us,fill_us,solve_us,tool_x,tool_y,tool_z,target_x,target_y,target_z,tracking_error,fx,fy,fz");
-    for b in &r.boundaries {
-        let _ = write!(s, ",dist_{b}");
+/// `dir/NAME.EXT`, refusing a name that is not a plain file name (see [`check_name`]).
+pub(crate) fn output_path(dir: &Path, name: &str, ext: &str) -> Result<PathBuf, Error> {
+    check_name(name).map_err(|message| Error::Scenario {
+        scenario: name.to_string(),
+        fixture: None,
+        field: Some("name".into()),
+        message,
+    })?;
+    Ok(dir.join(format!("{name}.{ext}")))
+}
+
+/// A fixture's name as a CSV column name: lower case, every run of other characters one `_`.
+fn snake_case(name: &str) -> String {
+    let mut out = String::with_capacity(name.len());
+    for c in name.chars() {
+        if c.is_ascii_alphanumeric() {
+            out.push(c.to_ascii_lowercase());
+        } else if !out.ends_with('_') {
+            out.push('_');
+        }
     }
+    out.trim_matches('_').to_string()
+}
+
+/// The CSV log's header: snake_case names, each with its unit (`_m`, `_s`, `_us`, `_n`, `_rad`,
+/// `_rad_per_s`).
+pub fn csv_header(r: &RunResult) -> String {
+    let goal = r.goal.unwrap_or("target");
+    let mut s = String::from(
+        "cycle,t_s,status,iterations,step_us,fill_us,solve_us,tool_x_m,tool_y_m,tool_z_m",
+    );
+    for axis in ["x", "y", "z"] {
+        let _ = write!(s, ",{goal}_{axis}_m");
+    }
+    s.push_str(",tracking_error_m,force_x_n,force_y_n,force_z_n");
+    for (k, b) in r.boundaries.iter().enumerate() {
+        let unit = match r.boundary_shapes.get(k).map_or("m", |b| b.unit()) {
+            "rad/s" => "rad_per_s",
+            u => u,
+        };
+        let _ = write!(s, ",dist_{}_{unit}", snake_case(b));
+    }
+    s
+}
+
+/// Writes the CSV log of every cycle to `dir/NAME.csv` and returns the path. SI units (m, s, N, rad),
+/// times in microseconds; a missing target is `NaN`.
+pub fn write_csv(r: &RunResult, dir: &Path) -> Result<PathBuf, Error> {
+    let path = output_path(dir, &r.name, "csv")?;
+    let mut s = String::with_capacity(r.records.len().saturating_mul(176));
+    s.push_str(&csv_header(r));
     s.push('\n');
     for (k, c) in r.records.iter().enumerate() {
         let g = c.target.unwrap_or([f64::NAN; 3]);
         let _ = write!(
             s,
-            "{k},{:.4},{},{},{:.2},{:.2},{:.2},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{:.3},{:.3},{:.3}",
-            c.t,
+            "{k},{},{},{},{},{},{}",
+            fixed(c.t, 4),
             c.status,
             c.iterations,
-            c.step_us,
-            c.fill_us,
-            c.solve_us,
-            c.tool[0],
-            c.tool[1],
-            c.tool[2],
-            g[0],
-            g[1],
-            g[2],
-            c.tracking_error,
-            c.force[0],
-            c.force[1],
-            c.force[2]
+            fixed(c.step_us, 2),
+            fixed(c.fill_us, 2),
+            fixed(c.solve_us, 2),
         );
+        for v in c.tool.iter().chain(&g) {
+            let _ = write!(s, ",{}", fixed(*v, 6));
+        }
+        let _ = write!(s, ",{:.6e}", c.tracking_error);
+        for v in &c.force {
+            let _ = write!(s, ",{}", fixed(*v, 3));
+        }
         for b in 0..r.boundaries.len() {
             let _ = write!(s, ",{:.6e}", r.distance(k, b));
         }
@@ -255,142 +367,9 @@ pub fn write_csv(r: &RunResult, dir: &Path) -> Result<PathBuf, Error> {
     Ok(path)
 }
 
-const COLORS: [RGBColor; 6] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
-    RGBColor(23, 190, 207),
-];
-
-/// Draws `dir/NAME.svg`: the distance to each boundary over time (top) and the tool's path against the
-/// target's in the scenario's plot plane (bottom). Returns the path.
+/// Draws `dir/NAME.svg` (see [`crate::plot`]) and returns the path.
 pub fn write_svg(r: &RunResult, dir: &Path) -> Result<PathBuf, Error> {
-    let path = dir.join(format!("{}.svg", r.name));
-    draw(r, &path).map_err(|e| Error::Plot(e.to_string()))?;
+    let path = output_path(dir, &r.name, "svg")?;
+    crate::plot::draw(r, &path).map_err(|e| Error::Plot(e.to_string()))?;
     Ok(path)
-}
-
-fn draw(r: &RunResult, path: &Path) -> Result<(), Box<dyn std::error::Error>> {
-    let root = SVGBackend::new(path, (900, 900)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (top, bottom) = root.split_vertically(430);
-    let t_end = r.records.last().map(|c| c.t).unwrap_or(1.0).max(r.dt);
-    // Distances, in mm (joint boundaries in mrad or mrad/s), clipped to a readable range.
-    let nb = r.boundaries.len();
-    let cap = 60.0;
-    let mut lo = 0.0f64;
-    let mut hi = 1.0f64;
-    for d in &r.distances {
-        let v = (d * 1e3).clamp(-cap, cap);
-        lo = lo.min(v);
-        hi = hi.max(v);
-    }
-    let mut chart = ChartBuilder::on(&top)
-        .caption(
-            format!(
-                "{}: distance to each boundary (mm; joints: mrad, mrad/s)",
-                r.name
-            ),
-            ("sans-serif", 18),
-        )
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(50)
-        .build_cartesian_2d(0.0..t_end, (lo - 1.0)..(hi + 1.0))?;
-    chart.configure_mesh().x_desc("t (s)").draw()?;
-    chart.draw_series(LineSeries::new(
-        [(0.0, 0.0), (t_end, 0.0)],
-        BLACK.stroke_width(1),
-    ))?;
-    for b in 0..nb {
-        let c = COLORS[b % COLORS.len()];
-        chart
-            .draw_series(LineSeries::new(
-                r.records
-                    .iter()
-                    .enumerate()
-                    .map(|(k, rec)| (rec.t, (r.distance(k, b) * 1e3).clamp(-cap, cap))),
-                c.stroke_width(2),
-            ))?
-            .label(r.boundaries[b].clone())
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], c.stroke_width(2)));
-    }
-    if nb > 0 {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
-    }
-    // Paths.
-    let (i, j, names) = match r.plot_plane.as_str() {
-        "xy" => (0, 1, ("x (m)", "y (m)")),
-        "yz" => (1, 2, ("y (m)", "z (m)")),
-        _ => (0, 2, ("x (m)", "z (m)")),
-    };
-    let mut pts: Vec<(f64, f64)> = r.records.iter().map(|c| (c.tool[i], c.tool[j])).collect();
-    pts.extend(
-        r.records
-            .iter()
-            .filter_map(|c| c.target.map(|g| (g[i], g[j]))),
-    );
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for &(x, y) in &pts {
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
-    }
-    let pad = 0.05 * (x1 - x0).max(y1 - y0).max(1e-3);
-    let mut chart = ChartBuilder::on(&bottom)
-        .caption(
-            "tool path (blue) against the target's (red, dashed)",
-            ("sans-serif", 18),
-        )
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(50)
-        .build_cartesian_2d((x0 - pad)..(x1 + pad), (y0 - pad)..(y1 + pad))?;
-    chart
-        .configure_mesh()
-        .x_desc(names.0)
-        .y_desc(names.1)
-        .draw()?;
-    let target: Vec<(f64, f64)> = r
-        .records
-        .iter()
-        .filter_map(|c| c.target.map(|g| (g[i], g[j])))
-        .collect();
-    if !target.is_empty() {
-        chart
-            .draw_series(DashedLineSeries::new(
-                target,
-                6,
-                4,
-                COLORS[1].stroke_width(2),
-            ))?
-            .label("target")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], COLORS[1].stroke_width(2)));
-    }
-    chart
-        .draw_series(LineSeries::new(
-            r.records.iter().map(|c| (c.tool[i], c.tool[j])),
-            COLORS[0].stroke_width(2),
-        ))?
-        .label("tool")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], COLORS[0].stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
-    root.present()?;
-    Ok(())
 }

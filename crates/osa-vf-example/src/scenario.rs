@@ -19,6 +19,14 @@ use serde::Deserialize;
 
 use crate::Error;
 
+mod constraints;
+
+pub use constraints::{
+    ConstraintKind, ConstraintSpec, CylinderParams, DampingParams, FollowParams, JointLimitsParams,
+    JointPositionParams, JointVelocityLimitsParams, MeshParams, PlaneParams, RcmParams,
+    SensorComplianceParams, SlackSpec, StayOnAxisParams, TYPES,
+};
+
 /// The four shipped scenarios' names (the conflict one has a softened twin, run after it), in the order the
 /// default run plays them.
 pub const BUILTIN: [&str; 5] = [
@@ -184,331 +192,36 @@ fn default_settle() -> f64 {
     0.3
 }
 
-/// A slack that softens a constraint: its cost c (objective gains (c s)^2) and limit l (0 <= s <= l).
-#[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SlackSpec {
-    /// Cost c.
-    pub cost: f64,
-    /// Limit l (may be large; JSON has no infinity).
-    pub limit: f64,
-}
+/// The most cycles a run may have (file or `--cycles`): a run keeps one record per cycle for its report,
+/// plot and log, so the limit bounds its memory (a few hundred bytes a cycle); 10^6 cycles are 1000 s at
+/// 1 ms.
+pub const MAX_CYCLES: usize = 1_000_000;
 
-/// One fixture: its type (with its parameters), name and whether it starts active.
-#[derive(Debug, Clone)]
-pub struct ConstraintSpec {
-    /// Unique name (the failure report uses it).
-    pub name: String,
-    /// Active from the first cycle (default true).
-    pub active: bool,
-    /// The type and its parameters.
-    pub kind: ConstraintKind,
-}
+/// The longest scenario name.
+pub const MAX_NAME_LEN: usize = 64;
 
-/// The fixture types a scenario may use, each with its parameter struct.
-#[derive(Debug, Clone)]
-pub enum ConstraintKind {
-    /// `follow`: the tool point tracks a kinematics (objective rows).
-    Follow(FollowParams),
-    /// `damping`: w ||x|| regularisation (objective rows).
-    Damping(DampingParams),
-    /// `joint_position`: track joint positions with a small weight (objective rows; redundancy).
-    JointPosition(JointPositionParams),
-    /// `stay_on_axis`: the tool point guided onto a line (objective rows).
-    StayOnAxis(StayOnAxisParams),
-    /// `sensor_compliance`: admittance to the force sensor (objective rows).
-    SensorCompliance(SensorComplianceParams),
-    /// `joint_limits`: joint position limits (inequality rows).
-    JointLimits(JointLimitsParams),
-    /// `joint_velocity_limits`: joint velocity limits (inequality rows).
-    JointVelocityLimits(JointVelocityLimitsParams),
-    /// `plane`: stay on one side of a plane (inequality row).
-    Plane(PlaneParams),
-    /// `cylinder`: stay inside (or outside) a tube (inequality rows).
-    Cylinder(CylinderParams),
-    /// `mesh`: stay outside a box given as a triangle mesh (inequality rows).
-    Mesh(MeshParams),
-    /// `rcm`: the tool shaft passes through a remote centre of motion (inequality rows).
-    Rcm(RcmParams),
-}
-
-impl ConstraintKind {
-    /// The JSON type name.
-    pub fn type_name(&self) -> &'static str {
-        match self {
-            ConstraintKind::Follow(_) => "follow",
-            ConstraintKind::Damping(_) => "damping",
-            ConstraintKind::JointPosition(_) => "joint_position",
-            ConstraintKind::StayOnAxis(_) => "stay_on_axis",
-            ConstraintKind::SensorCompliance(_) => "sensor_compliance",
-            ConstraintKind::JointLimits(_) => "joint_limits",
-            ConstraintKind::JointVelocityLimits(_) => "joint_velocity_limits",
-            ConstraintKind::Plane(_) => "plane",
-            ConstraintKind::Cylinder(_) => "cylinder",
-            ConstraintKind::Mesh(_) => "mesh",
-            ConstraintKind::Rcm(_) => "rcm",
-        }
+/// A scenario's name names its output files (`NAME.csv`, `NAME.svg` in the output folder), so it must be a
+/// plain file name: 1 to [`MAX_NAME_LEN`] characters among letters, digits, `-`, `_` and `.`, not starting
+/// with `.` (no path, no hidden file).
+pub fn check_name(name: &str) -> Result<(), String> {
+    if name.is_empty() {
+        return Err("must not be empty (it names the output files)".into());
     }
-}
-
-/// The known type names.
-pub const TYPES: [&str; 11] = [
-    "follow",
-    "damping",
-    "joint_position",
-    "stay_on_axis",
-    "sensor_compliance",
-    "joint_limits",
-    "joint_velocity_limits",
-    "plane",
-    "cylinder",
-    "mesh",
-    "rcm",
-];
-
-fn tool() -> String {
-    "tool".into()
-}
-fn arm() -> String {
-    "arm".into()
-}
-fn one() -> f64 {
-    1.0
-}
-fn z_axis() -> [f64; 3] {
-    [0.0, 0.0, 1.0]
-}
-fn five_cm() -> f64 {
-    0.05
-}
-fn eight() -> usize {
-    8
-}
-
-/// `follow`: minimise w |J_p dq - gain (p_target - p)| (3 rows), optionally capped per cycle.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FollowParams {
-    /// The kinematics that moves (default "tool").
-    #[serde(default = "tool")]
-    pub kinematics: String,
-    /// The kinematics to reach (default "target").
-    #[serde(default = "target")]
-    pub target: String,
-    /// Fraction of the error removed per cycle, in (0, 1].
-    #[serde(default = "one")]
-    pub gain: f64,
-    /// Weight w.
-    #[serde(default = "one")]
-    pub weight: f64,
-    /// Largest step per cycle (m), if any.
-    #[serde(default)]
-    pub max_step: Option<f64>,
-}
-fn target() -> String {
-    "target".into()
-}
-
-/// `damping`: minimise w ||x||.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DampingParams {
-    /// Weight w.
-    pub weight: f64,
-}
-
-/// `joint_position`: minimise w |dq - gain (q_target - q)|.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct JointPositionParams {
-    /// The joint state (default "arm").
-    #[serde(default = "arm")]
-    pub joint_state: String,
-    /// Target joint positions (default: the initial ones).
-    #[serde(default)]
-    pub target: Option<Vec<f64>>,
-    /// Fraction of the error removed per cycle.
-    #[serde(default = "one")]
-    pub gain: f64,
-    /// Weight w.
-    pub weight: f64,
-}
-
-/// `stay_on_axis`: minimise w |a x (p + J_p dq - p_a)|.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct StayOnAxisParams {
-    /// The guided point (default "tool").
-    #[serde(default = "tool")]
-    pub kinematics: String,
-    /// A point of the axis (m).
-    pub point: [f64; 3],
-    /// The axis direction (normalised by the fixture).
-    pub axis: [f64; 3],
-    /// Weight w.
-    #[serde(default = "one")]
-    pub weight: f64,
-}
-
-/// `sensor_compliance`: minimise w |J_p dq - K f dt| with the admittance K = k_along a a^T +
-/// k_across (I - a a^T) ((m/s)/N), or K = gain I without `direction`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SensorComplianceParams {
-    /// The point that moves (default "tool").
-    #[serde(default = "tool")]
-    pub kinematics: String,
-    /// The force sensor (default "force").
-    #[serde(default = "force")]
-    pub sensor: String,
-    /// Isotropic admittance ((m/s)/N), when no direction is given.
-    #[serde(default)]
-    pub gain: Option<f64>,
-    /// Guidance direction of the anisotropic gain.
-    #[serde(default)]
-    pub direction: Option<[f64; 3]>,
-    /// Gain along the direction.
-    #[serde(default)]
-    pub gain_along: Option<f64>,
-    /// Gain across the direction.
-    #[serde(default)]
-    pub gain_across: Option<f64>,
-    /// Weight w.
-    #[serde(default = "one")]
-    pub weight: f64,
-}
-fn force() -> String {
-    "force".into()
-}
-
-/// `joint_limits`: q_min + margin <= q + dq <= q_max - margin (limits default to the URDF's).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct JointLimitsParams {
-    /// The joint state (default "arm").
-    #[serde(default = "arm")]
-    pub joint_state: String,
-    /// Lower limits (default: the URDF's).
-    #[serde(default)]
-    pub lower: Option<Vec<f64>>,
-    /// Upper limits (default: the URDF's).
-    #[serde(default)]
-    pub upper: Option<Vec<f64>>,
-    /// Margin inside the limits (rad).
-    #[serde(default)]
-    pub margin: f64,
-}
-
-/// `joint_velocity_limits`: |q'| <= scale v_max (v_max defaults to the URDF's).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct JointVelocityLimitsParams {
-    /// The joint state (default "arm").
-    #[serde(default = "arm")]
-    pub joint_state: String,
-    /// Velocity limits (rad/s; default: the URDF's).
-    #[serde(default)]
-    pub v_max: Option<Vec<f64>>,
-    /// Fraction of v_max allowed (default 1).
-    #[serde(default = "one")]
-    pub scale: f64,
-}
-
-/// `plane`: n . (p + J_p dq - p0) >= margin, in velocity-damper form with `gain`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PlaneParams {
-    /// The point kept on the allowed side (default "tool").
-    #[serde(default = "tool")]
-    pub kinematics: String,
-    /// The normal, pointing to the allowed side.
-    pub normal: [f64; 3],
-    /// A point of the plane.
-    pub point: [f64; 3],
-    /// Margin (m).
-    #[serde(default)]
-    pub margin: f64,
-    /// Damper gain in (0, 1].
-    #[serde(default = "one")]
-    pub gain: f64,
-    /// Optional softening.
-    #[serde(default)]
-    pub slack: Option<SlackSpec>,
-}
-
-/// `cylinder`: stay inside (or outside) a tube of `radius` around the line (point, axis).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CylinderParams {
-    /// The point kept in the tube (default "tool").
-    #[serde(default = "tool")]
-    pub kinematics: String,
-    /// A point of the axis.
-    pub point: [f64; 3],
-    /// The axis direction.
-    pub axis: [f64; 3],
-    /// Radius (m).
-    pub radius: f64,
-    /// Inside (default) or outside.
-    #[serde(default)]
-    pub outside: bool,
-    /// Faces of the inscribed polygon that approximates the tube from inside (>= 3, default 8).
-    #[serde(default = "eight")]
-    pub sides: usize,
-    /// Margin (m).
-    #[serde(default)]
-    pub margin: f64,
-    /// Damper gain in (0, 1].
-    #[serde(default = "one")]
-    pub gain: f64,
-    /// Optional softening.
-    #[serde(default)]
-    pub slack: Option<SlackSpec>,
-}
-
-/// `mesh`: stay outside an axis-aligned box (a 12-triangle mesh).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MeshParams {
-    /// The point kept outside (default "tool").
-    #[serde(default = "tool")]
-    pub kinematics: String,
-    /// The box's centre.
-    pub center: [f64; 3],
-    /// The box's half extents.
-    pub half_extents: [f64; 3],
-    /// Faces nearer than this (m) write rows (default 0.05).
-    #[serde(default = "five_cm")]
-    pub bounding_distance: f64,
-    /// Margin (m).
-    #[serde(default)]
-    pub margin: f64,
-    /// Damper gain in (0, 1].
-    #[serde(default = "one")]
-    pub gain: f64,
-}
-
-/// `rcm`: the shaft (the line through the tool point along the tool's z axis) passes within `tolerance` of
-/// `point`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RcmParams {
-    /// The tool tip (default "tool").
-    #[serde(default = "tool")]
-    pub kinematics: String,
-    /// The remote centre of motion.
-    pub point: [f64; 3],
-    /// Tolerance (m).
-    pub tolerance: f64,
-    /// Faces of the inscribed polygon (>= 3, default 8).
-    #[serde(default = "eight")]
-    pub sides: usize,
-    /// The shaft axis in the tool frame (default z).
-    #[serde(default = "z_axis")]
-    pub shaft_axis: [f64; 3],
-    /// Damper gain in (0, 1].
-    #[serde(default = "one")]
-    pub gain: f64,
+    if name.chars().count() > MAX_NAME_LEN {
+        return Err(format!("at most {MAX_NAME_LEN} characters"));
+    }
+    if name.starts_with('.') {
+        return Err(format!("{name:?} starts with '.' (a hidden file or a path)"));
+    }
+    if let Some(c) = name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.')))
+    {
+        return Err(format!(
+            "{name:?} holds {c:?}: a name is a file name, of letters, digits, '-', '_' and '.'"
+        ));
+    }
+    Ok(())
 }
 
 /// The raw file: constraints kept as JSON values until their type is known.
@@ -577,8 +290,10 @@ fn field_of(message: &str) -> Option<String> {
 }
 
 impl Scenario {
-    /// Parses a scenario from JSON text; `origin` names it in errors.
+    /// Parses a scenario from JSON text; `origin` names it in errors. A leading byte-order mark is
+    /// skipped.
     pub fn from_json(text: &str, origin: &str) -> Result<Scenario, Error> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut de = serde_json::Deserializer::from_str(text);
         let raw: RawScenario = serde_path_to_error::deserialize(&mut de).map_err(|e| {
             let path = e.path().to_string();
@@ -586,87 +301,8 @@ impl Scenario {
             let field = field_of(&inner).or(if path == "." { None } else { Some(path) });
             scenario_err(origin, None, field, inner)
         })?;
-        let origin = raw.name.clone();
-        let mut constraints = Vec::with_capacity(raw.constraints.len());
-        for (i, v) in raw.constraints.into_iter().enumerate() {
-            let serde_json::Value::Object(mut map) = v else {
-                return Err(scenario_err(
-                    &origin,
-                    Some(format!("constraints[{i}]")),
-                    None,
-                    "a constraint must be a JSON object".into(),
-                ));
-            };
-            let name = match map.remove("name") {
-                Some(serde_json::Value::String(s)) if !s.is_empty() => s,
-                _ => {
-                    return Err(scenario_err(
-                        &origin,
-                        Some(format!("constraints[{i}]")),
-                        Some("name".into()),
-                        "every constraint needs a non-empty string name".into(),
-                    ));
-                }
-            };
-            let ty = match map.remove("type") {
-                Some(serde_json::Value::String(s)) => s,
-                _ => {
-                    return Err(scenario_err(
-                        &origin,
-                        Some(name),
-                        Some("type".into()),
-                        format!("missing or not a string; one of {}", TYPES.join(", ")),
-                    ));
-                }
-            };
-            let active = match map.remove("active") {
-                None => true,
-                Some(serde_json::Value::Bool(b)) => b,
-                Some(_) => {
-                    return Err(scenario_err(
-                        &origin,
-                        Some(name),
-                        Some("active".into()),
-                        "must be true or false".into(),
-                    ));
-                }
-            };
-            if constraints.iter().any(|c: &ConstraintSpec| c.name == name) {
-                return Err(scenario_err(
-                    &origin,
-                    Some(name),
-                    Some("name".into()),
-                    "two constraints have this name".into(),
-                ));
-            }
-            let v = serde_json::Value::Object(map);
-            let kind = match ty.as_str() {
-                "follow" => ConstraintKind::Follow(parse_params(&origin, &name, v)?),
-                "damping" => ConstraintKind::Damping(parse_params(&origin, &name, v)?),
-                "joint_position" => ConstraintKind::JointPosition(parse_params(&origin, &name, v)?),
-                "stay_on_axis" => ConstraintKind::StayOnAxis(parse_params(&origin, &name, v)?),
-                "sensor_compliance" => {
-                    ConstraintKind::SensorCompliance(parse_params(&origin, &name, v)?)
-                }
-                "joint_limits" => ConstraintKind::JointLimits(parse_params(&origin, &name, v)?),
-                "joint_velocity_limits" => {
-                    ConstraintKind::JointVelocityLimits(parse_params(&origin, &name, v)?)
-                }
-                "plane" => ConstraintKind::Plane(parse_params(&origin, &name, v)?),
-                "cylinder" => ConstraintKind::Cylinder(parse_params(&origin, &name, v)?),
-                "mesh" => ConstraintKind::Mesh(parse_params(&origin, &name, v)?),
-                "rcm" => ConstraintKind::Rcm(parse_params(&origin, &name, v)?),
-                other => {
-                    return Err(scenario_err(
-                        &origin,
-                        Some(name),
-                        Some("type".into()),
-                        format!("unknown type {other:?}; one of {}", TYPES.join(", ")),
-                    ));
-                }
-            };
-            constraints.push(ConstraintSpec { name, active, kind });
-        }
+        check_name(&raw.name).map_err(|m| scenario_err(origin, None, Some("name".into()), m))?;
+        let constraints = constraints::parse_constraints(&raw.name, raw.constraints)?;
         let s = Scenario {
             name: raw.name,
             description: raw.description,
@@ -709,7 +345,8 @@ impl Scenario {
         Scenario::from_json(&text, name_or_file)
     }
 
-    /// Checks the ranges the types cannot express.
+    /// Checks the ranges the types cannot express (the fixtures' own parameters are checked when the
+    /// library builds them; see [`crate::build`]).
     fn validate(&self) -> Result<(), Error> {
         let err = |field: &str, m: &str| {
             Err(scenario_err(
@@ -724,6 +361,12 @@ impl Scenario {
         }
         if self.cycles == 0 {
             return err("cycles", "must be at least 1");
+        }
+        if self.cycles > MAX_CYCLES {
+            return err(
+                "cycles",
+                &format!("at most {MAX_CYCLES} (a run keeps every cycle's record)"),
+            );
         }
         if !self.initial_q.iter().all(|v| v.is_finite()) {
             return err("initial_q", "must be finite");
@@ -747,6 +390,9 @@ impl Scenario {
             check_path(&h.path, "hand.path.waypoints")?;
             if !(h.stiffness.is_finite() && h.stiffness > 0.0) {
                 return err("hand.stiffness", "must be positive and finite");
+            }
+            if !(h.max_force.is_finite() && h.max_force >= 0.0) {
+                return err("hand.max_force", "must be finite and >= 0");
             }
         }
         if !["xy", "xz", "yz"].contains(&self.plot_plane.as_str()) {

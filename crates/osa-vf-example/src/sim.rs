@@ -22,7 +22,7 @@ use saw_controllers::{
 use crate::Error;
 use crate::boundary::Boundary;
 use crate::robot::Robot;
-use crate::scenario::{ModeSpec, Scenario};
+use crate::scenario::{MAX_CYCLES, ModeSpec, Scenario};
 
 /// What to run.
 #[derive(Debug, Clone, Default)]
@@ -86,6 +86,11 @@ pub struct RunResult {
     pub plot_plane: String,
     /// The boundaries' names, in column order of [`distances`](Self::distances).
     pub boundaries: Vec<String>,
+    /// The boundaries themselves (geometry and units), in the same order.
+    pub boundary_shapes: Vec<Boundary>,
+    /// What the records' `target` is: `"target"` (the operator's target path), `"hand"` (the hand that
+    /// pushes the tool through the spring) or `None` (neither).
+    pub goal: Option<&'static str>,
     /// Per cycle, per boundary: the signed distance (positive: allowed), row-major (cycles x boundaries).
     pub distances: Vec<f64>,
     /// Per cycle.
@@ -191,6 +196,34 @@ fn set_q(
     Ok(())
 }
 
+/// How far past its URDF limits a joint may start (rad): a start past a limit is a legitimate test of the
+/// fixtures' recovery, a start half a turn or more beyond it is a typing error.
+pub const INITIAL_Q_BEYOND_LIMITS: f64 = std::f64::consts::PI;
+
+fn check_initial_q(scenario: &Scenario, robot: &Robot) -> Result<(), Error> {
+    for (j, (q, joint)) in scenario.initial_q.iter().zip(robot.joints()).enumerate() {
+        let (lo, hi) = (
+            joint.lower - INITIAL_Q_BEYOND_LIMITS,
+            joint.upper + INITIAL_Q_BEYOND_LIMITS,
+        );
+        if !(lo..=hi).contains(q) {
+            return Err(Error::Scenario {
+                scenario: scenario.name.clone(),
+                fixture: None,
+                field: Some(format!("initial_q[{j}]")),
+                message: format!(
+                    "{} rad is more than pi past {}'s limits [{}, {}]",
+                    crate::report::short(*q),
+                    joint.name,
+                    crate::report::short(joint.lower),
+                    crate::report::short(joint.upper)
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// One simulated arm under its scenario's controller, a cycle at a time: the loop of [`run_scenario`]
 /// without the records, for benchmarks and for callers that drive the cycles themselves.
 ///
@@ -255,6 +288,7 @@ impl<'a> Simulation<'a> {
                 ),
             });
         }
+        check_initial_q(scenario, &robot)?;
         let mode = match scenario.mode {
             ModeSpec::Increment => Mode::JointIncrement,
             ModeSpec::Velocity => Mode::JointVelocity,
@@ -445,8 +479,14 @@ pub fn run_scenario_with_progress(
     options: &RunOptions,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<RunResult, Error> {
-    let mut sim = Simulation::new(scenario, options)?;
     let cycles = options.cycles.unwrap_or(scenario.cycles);
+    if cycles > MAX_CYCLES {
+        return Err(Error::InvalidOption {
+            option: "cycles",
+            message: format!("{cycles}: at most {MAX_CYCLES} (a run keeps every cycle's record)"),
+        });
+    }
+    let mut sim = Simulation::new(scenario, options)?;
     let dt = scenario.dt;
     let boundaries = Boundary::of(scenario, sim.robot());
     let nb = boundaries.len();
@@ -458,6 +498,14 @@ pub fn run_scenario_with_progress(
         dt,
         plot_plane: scenario.plot_plane.clone(),
         boundaries: boundaries.iter().map(|b| b.name.clone()).collect(),
+        boundary_shapes: boundaries.clone(),
+        goal: if scenario.target.is_some() {
+            Some("target")
+        } else if scenario.hand.is_some() {
+            Some("hand")
+        } else {
+            None
+        },
         distances: Vec::with_capacity(cycles * nb),
         records: Vec::with_capacity(cycles),
         failures: Vec::new(),
