@@ -15,6 +15,8 @@ type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
 type Res = Result<(), Box<dyn std::error::Error>>;
 
 const WIDTH: u32 = 960;
+/// How far from the path (m) a boundary is still drawn into the path panel's view.
+const NEAR: f64 = 0.05;
 const LEGEND: u32 = 220;
 const TOOL: RGBColor = RGBColor(31, 119, 180);
 const GOAL: RGBColor = RGBColor(214, 39, 40);
@@ -173,11 +175,7 @@ fn distance_panel(
         .x_label_area_size(35)
         .y_label_area_size(60)
         .build_cartesian_2d(0.0..t_end, lo..hi)?;
-    chart
-        .configure_mesh()
-        .x_desc("t (s)")
-        .y_desc(unit)
-        .draw()?;
+    chart.configure_mesh().x_desc("t (s)").y_desc(unit).draw()?;
     chart.draw_series(LineSeries::new([(0.0, 0.0), (t_end, 0.0)], BLACK))?;
     let mut entries = Vec::new();
     for &b in which {
@@ -223,8 +221,12 @@ fn clip_line(
             s1 = s1.min(a.max(b));
         }
     }
-    (s0 < s1 && s0.is_finite() && s1.is_finite())
-        .then(|| [(c.0 + s0 * d.0, c.1 + s0 * d.1), (c.0 + s1 * d.0, c.1 + s1 * d.1)])
+    (s0 < s1 && s0.is_finite() && s1.is_finite()).then(|| {
+        [
+            (c.0 + s0 * d.0, c.1 + s0 * d.1),
+            (c.0 + s1 * d.0, c.1 + s1 * d.1),
+        ]
+    })
 }
 
 /// The boundary's trace in the plot plane (at the third coordinate `w`), as polylines, or nothing when it
@@ -342,24 +344,6 @@ fn path_panel(r: &RunResult, area: &Area) -> Res {
     for &(x, y) in &finite {
         (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
     }
-    // Equal aspect: metres per pixel the same on both axes, the view at least 2 cm across.
-    let (pw, ph) = plot.dim_in_pixel();
-    let (pw, ph) = ((pw as f64 - 80.0).max(10.0), (ph as f64 - 75.0).max(10.0));
-    let span = ((x1 - x0) / pw).max((y1 - y0) / ph).max(0.02 / pw.min(ph)) * 1.15;
-    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
-    let view = (
-        (cx - 0.5 * span * pw, cx + 0.5 * span * pw),
-        (cy - 0.5 * span * ph, cy + 0.5 * span * ph),
-    );
-    if !(view.0.0.is_finite() && view.0.1.is_finite() && view.1.0.is_finite() && view.1.1.is_finite())
-    {
-        plot.draw(&Text::new(
-            format!("{}: the tool's positions are too large to plot", r.name),
-            (20, 20),
-            ("sans-serif", 18),
-        ))?;
-        return Ok(());
-    }
     let w = {
         let third: Vec<f64> = r
             .records
@@ -369,6 +353,51 @@ fn path_panel(r: &RunResult, area: &Area) -> Res {
             .collect();
         third.iter().sum::<f64>() / third.len().max(1) as f64
     };
+    // Boundaries within reach of the path widen the view so that they show: a line's nearest point to
+    // the path's centre, a closed curve's points within that reach.
+    let near = (x1 - x0).max(y1 - y0).max(NEAR);
+    let reach = ((x0 - near, x1 + near), (y0 - near, y1 + near));
+    let centre = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let inside = |p: &(f64, f64)| {
+        p.0 >= reach.0.0 && p.0 <= reach.0.1 && p.1 >= reach.1.0 && p.1 <= reach.1.1
+    };
+    let mut extra = Vec::new();
+    for shape in &r.boundary_shapes {
+        for line in trace(shape, (i, j, k), w, reach) {
+            if let [a, b] = line[..] {
+                let d = (b.0 - a.0, b.1 - a.1);
+                let l2 = (d.0 * d.0 + d.1 * d.1).max(f64::MIN_POSITIVE);
+                let s = (((centre.0 - a.0) * d.0 + (centre.1 - a.1) * d.1) / l2).clamp(0.0, 1.0);
+                extra.push((a.0 + s * d.0, a.1 + s * d.1));
+            } else {
+                extra.extend(line.iter().copied().filter(inside));
+            }
+        }
+    }
+    for &(x, y) in &extra {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    // Equal aspect: metres per pixel the same on both axes, the view at least 2 cm across.
+    let (pw, ph) = plot.dim_in_pixel();
+    let (pw, ph) = ((pw as f64 - 80.0).max(10.0), (ph as f64 - 75.0).max(10.0));
+    let span = ((x1 - x0) / pw).max((y1 - y0) / ph).max(0.02 / pw.min(ph)) * 1.15;
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let view = (
+        (cx - 0.5 * span * pw, cx + 0.5 * span * pw),
+        (cy - 0.5 * span * ph, cy + 0.5 * span * ph),
+    );
+    if !(view.0.0.is_finite()
+        && view.0.1.is_finite()
+        && view.1.0.is_finite()
+        && view.1.1.is_finite())
+    {
+        plot.draw(&Text::new(
+            format!("{}: the tool's positions are too large to plot", r.name),
+            (20, 20),
+            ("sans-serif", 18),
+        ))?;
+        return Ok(());
+    }
     let mut entries = Vec::new();
     let mut drawn_boundaries = Vec::new();
     let mut chart_traces = Vec::new();
@@ -380,16 +409,21 @@ fn path_panel(r: &RunResult, area: &Area) -> Res {
             chart_traces.push((t, boundary_color(b)));
         }
     }
-    let moved = tool
+    let tool_finite: Vec<(f64, f64)> = tool
         .iter()
+        .copied()
         .filter(|p| p.0.is_finite() && p.1.is_finite())
-        .any(|p| (p.0 - finite[0].0).hypot(p.1 - finite[0].1) > 1e-6);
+        .collect();
+    let moved = tool_finite
+        .iter()
+        .any(|p| (p.0 - tool_finite[0].0).hypot(p.1 - tool_finite[0].1) > 1e-6);
+    let tool_label = match (tool_finite.is_empty(), moved) {
+        (true, _) => "tool (no finite position)",
+        (false, true) => "tool path",
+        (false, false) => "tool (did not move)",
+    };
     let goal_name = r.goal.unwrap_or("target");
-    let mut what = vec![if moved {
-        "tool path".to_string()
-    } else {
-        "tool (did not move)".to_string()
-    }];
+    let mut what = vec![tool_label.to_string()];
     if !goal.is_empty() {
         what.push(format!("{goal_name} path"));
     }
@@ -405,11 +439,7 @@ fn path_panel(r: &RunResult, area: &Area) -> Res {
         .x_label_area_size(35)
         .y_label_area_size(70)
         .build_cartesian_2d(view.0.0..view.0.1, view.1.0..view.1.1)?;
-    chart
-        .configure_mesh()
-        .x_desc(xname)
-        .y_desc(yname)
-        .draw()?;
+    chart.configure_mesh().x_desc(xname).y_desc(yname).draw()?;
     for (t, c) in chart_traces {
         for line in t {
             chart.draw_series(LineSeries::new(line, c.stroke_width(2)))?;
@@ -426,15 +456,10 @@ fn path_panel(r: &RunResult, area: &Area) -> Res {
             chart.draw_series(LineSeries::new(run, TOOL.stroke_width(2)))?;
         }
         entries.insert(0, ("tool".to_string(), TOOL, false));
-    } else {
-        let p = tool
-            .iter()
-            .copied()
-            .find(|p| p.0.is_finite() && p.1.is_finite())
-            .unwrap_or(finite[0]);
+    } else if let Some(&p) = tool_finite.first() {
         chart.draw_series(std::iter::once(Cross::new(p, 8, TOOL.stroke_width(3))))?;
         chart.draw_series(std::iter::once(Circle::new(p, 12, TOOL.stroke_width(1))))?;
-        entries.insert(0, ("tool (did not move)".to_string(), TOOL, false));
+        entries.insert(0, (tool_label.to_string(), TOOL, false));
     }
     legend(&side, &entries)
 }
@@ -447,7 +472,10 @@ mod tests {
     #[test]
     fn ranges_are_finite_for_any_values() {
         assert_eq!(range(std::iter::empty(), 1.0), (-0.55, 0.55));
-        assert_eq!(range([f64::NAN, f64::INFINITY].into_iter(), 1.0), (-0.55, 0.55));
+        assert_eq!(
+            range([f64::NAN, f64::INFINITY].into_iter(), 1.0),
+            (-0.55, 0.55)
+        );
         let (lo, hi) = range([1e308, -1e308].into_iter(), 1.0);
         assert!(lo.is_finite() && hi.is_finite() && lo < hi);
     }
@@ -472,7 +500,10 @@ mod tests {
         let t = trace(&b, (1, 2, 0), 0.3, ((-0.1, 0.1), (0.4, 0.5)));
         assert_eq!(t.len(), 1);
         for p in &t[0] {
-            assert!((p.1 - 0.46).abs() < 1e-12 && (p.0.abs() - 0.1).abs() < 1e-12, "{p:?}");
+            assert!(
+                (p.1 - 0.46).abs() < 1e-12 && (p.0.abs() - 0.1).abs() < 1e-12,
+                "{p:?}"
+            );
         }
         // Out of view: nothing.
         assert!(trace(&b, (1, 2, 0), 0.3, ((-0.1, 0.1), (0.5, 0.6))).is_empty());

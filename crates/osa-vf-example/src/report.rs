@@ -120,7 +120,11 @@ impl Summary {
             judged_cycles: judged.len(),
             worst_violation: worst,
             worst_boundary: wb.map(str::to_string),
-            min_distances: (0..if r.records.is_empty() { 0 } else { r.boundaries.len() })
+            min_distances: (0..if r.records.is_empty() {
+                0
+            } else {
+                r.boundaries.len()
+            })
                 .map(|b| Closest {
                     boundary: r.boundaries[b].clone(),
                     distance: r.min_distance(b),

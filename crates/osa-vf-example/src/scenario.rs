@@ -211,7 +211,9 @@ pub fn check_name(name: &str) -> Result<(), String> {
         return Err(format!("at most {MAX_NAME_LEN} characters"));
     }
     if name.starts_with('.') {
-        return Err(format!("{name:?} starts with '.' (a hidden file or a path)"));
+        return Err(format!(
+            "{name:?} starts with '.' (a hidden file or a path)"
+        ));
     }
     if let Some(c) = name
         .chars()
@@ -484,6 +486,45 @@ mod tests {
             e.starts_with("scenario t: fixture \"track\": field `gian`: unknown field"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn type_errors_name_the_key_and_give_the_position_once() {
+        let bad = OK.replace("[0,0,0,-1,0,1,0]", "\"abc\"");
+        let e = Scenario::from_json(&bad, "bad").unwrap_err().to_string();
+        assert!(e.contains("field `initial_q`"), "{e}");
+        assert_eq!(e.matches("line").count(), 1, "{e}");
+        assert!(crate::fuzzing::check_message(&e).is_ok(), "{e}");
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_accepted() {
+        let s = Scenario::from_json(&format!("\u{feff}{OK}"), "bom").unwrap();
+        assert_eq!(s.name, "t");
+    }
+
+    #[test]
+    fn a_zero_velocity_scale_is_reported_as_scale() {
+        let text = OK.replace(
+            "\"constraints\": [",
+            "\"constraints\": [{\"type\": \"joint_velocity_limits\", \"name\": \"speed\", \"scale\": 0},",
+        );
+        let (fx, field, m) = scenario_error(&text);
+        assert_eq!(fx.as_deref(), Some("speed"));
+        assert_eq!(field.as_deref(), Some("scale"), "{m}");
+    }
+
+    #[test]
+    fn numbers_in_messages_are_short() {
+        let text = OK.replace(
+            "\"constraints\": [",
+            "\"constraints\": [{\"type\": \"joint_velocity_limits\", \"name\": \"speed\", \"scale\": -1e308},",
+        );
+        let e = Scenario::from_json(&text, "bad").unwrap_err().to_string();
+        assert!(e.contains("-1e308"), "{e}");
+        assert_eq!(crate::report::short(1e308), "1e308");
+        assert_eq!(crate::report::short(0.05), "0.05");
+        assert_eq!(crate::report::short(-0.0), "0");
     }
 
     #[test]

@@ -443,7 +443,12 @@ pub(super) fn parse_constraints(
             }
         };
         if let Err((field, message)) = check_ranges(&kind) {
-            return Err(scenario_err(origin, Some(name), Some(field.into()), message));
+            return Err(scenario_err(
+                origin,
+                Some(name),
+                Some(field.into()),
+                message,
+            ));
         }
         constraints.push(ConstraintSpec { name, active, kind });
     }
