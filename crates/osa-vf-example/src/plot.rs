@@ -33,6 +33,18 @@ fn boundary_color(b: usize) -> RGBColor {
     BOUNDARY[b % BOUNDARY.len()]
 }
 
+/// An axis label: the value rounded to a micro-unit, in its shortest form, never `-0`.
+fn tick(v: &f64) -> String {
+    let r = (v * 1e6).round() / 1e6;
+    if r == 0.0 {
+        "0".into()
+    } else if r.is_finite() && r.abs() < 1e6 {
+        format!("{r}")
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
 /// A finite range holding every finite value and 0, padded by 5% (at least `min_span` wide).
 fn range(values: impl Iterator<Item = f64>, min_span: f64) -> (f64, f64) {
     let (mut lo, mut hi) = (0.0f64, 0.0f64);
@@ -175,7 +187,13 @@ fn distance_panel(
         .x_label_area_size(35)
         .y_label_area_size(60)
         .build_cartesian_2d(0.0..t_end, lo..hi)?;
-    chart.configure_mesh().x_desc("t (s)").y_desc(unit).draw()?;
+    chart
+        .configure_mesh()
+        .x_desc("t (s)")
+        .y_desc(unit)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .draw()?;
     chart.draw_series(LineSeries::new([(0.0, 0.0), (t_end, 0.0)], BLACK))?;
     let mut entries = Vec::new();
     for &b in which {
@@ -439,7 +457,13 @@ fn path_panel(r: &RunResult, area: &Area) -> Res {
         .x_label_area_size(35)
         .y_label_area_size(70)
         .build_cartesian_2d(view.0.0..view.0.1, view.1.0..view.1.1)?;
-    chart.configure_mesh().x_desc(xname).y_desc(yname).draw()?;
+    chart
+        .configure_mesh()
+        .x_desc(xname)
+        .y_desc(yname)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .draw()?;
     for (t, c) in chart_traces {
         for line in t {
             chart.draw_series(LineSeries::new(line, c.stroke_width(2)))?;
