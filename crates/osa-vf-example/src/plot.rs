@@ -239,12 +239,10 @@ fn clip_line(
             s1 = s1.min(a.max(b));
         }
     }
-    (s0 < s1 && s0.is_finite() && s1.is_finite()).then(|| {
-        [
-            (c.0 + s0 * d.0, c.1 + s0 * d.1),
-            (c.0 + s1 * d.0, c.1 + s1 * d.1),
-        ]
-    })
+    (s0 < s1 && s0.is_finite() && s1.is_finite()).then_some([
+        (c.0 + s0 * d.0, c.1 + s0 * d.1),
+        (c.0 + s1 * d.0, c.1 + s1 * d.1),
+    ])
 }
 
 /// The boundary's trace in the plot plane (at the third coordinate `w`), as polylines, or nothing when it

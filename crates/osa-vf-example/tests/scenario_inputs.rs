@@ -110,11 +110,10 @@ fn mutate(v: &mut Value, rng: &mut fastrand::Rng) {
             *target = serde_json::from_str(text).unwrap_or(Value::String(text.into()));
         }
         3 => {
-            if let (Some((PathStep::Key(k), parent)), true) = (path.split_last(), !path.is_empty())
+            if let Some((PathStep::Key(k), parent)) = path.split_last()
+                && let Value::Object(m) = node(v, parent)
             {
-                if let Value::Object(m) = node(v, parent) {
-                    m.remove(k);
-                }
+                m.remove(k);
             }
         }
         4 => {
