@@ -11,9 +11,12 @@
 //!
 //! The invariants ([`check_scenario_bytes`]): a file is either refused with a clear error or runs; every
 //! cycle's command is finite, and a cycle that is not OK commands exactly zero and names its culprit (the
-//! fixtures whose rows conflict, or the failing fixture); a run that stops early stops with a clear error;
+//! fixtures whose rows conflict, the failing fixture, or for a solver that stopped without a verdict its
+//! status); a run that stops early stops with a clear error;
 //! the summary, the table, the CSV header and the plot are produced. A clear error names what it is about,
 //! gives a position at most once, prints no number in 309 digits and no internal id.
+
+use saw_controllers::CycleStatus;
 
 use crate::report::{self, Summary};
 use crate::sim::{RunOptions, RunResult, Simulation, run_scenario};
@@ -105,8 +108,11 @@ pub fn check_scenario_bytes(data: &[u8], max_cycles: usize) -> Result<Outcome, S
                     command.x()
                 ));
             }
-            let named =
-                command.report().fixtures().next().is_some() || outcome.failed_fixture().is_some();
+            // The culprit: the fixtures whose rows conflict, the failing fixture, or (a solver that
+            // stopped without a verdict, such as at its iteration limit) the solver's own status.
+            let named = command.report().fixtures().next().is_some()
+                || outcome.failed_fixture().is_some()
+                || (matches!(outcome, CycleStatus::SolverFailed(_)) && !contradiction(outcome));
             if !named {
                 return Err(format!("cycle {k}: {outcome} names no fixture"));
             }
@@ -138,6 +144,11 @@ pub fn check_scenario_bytes(data: &[u8], max_cycles: usize) -> Result<Outcome, S
         failed,
         stopped,
     })
+}
+
+/// Whether the solver proved the rows contradictory (then the report must name the fixtures).
+fn contradiction(outcome: &CycleStatus) -> bool {
+    matches!(outcome, CycleStatus::SolverFailed(s) if s.cisst_name().contains("CONTRADICTION"))
 }
 
 fn report_all(r: &RunResult) -> Result<(), String> {

@@ -48,7 +48,8 @@ fn tick(v: &f64) -> String {
 /// A finite range holding every finite value and 0, padded by 5% (at least `min_span` wide).
 fn range(values: impl Iterator<Item = f64>, min_span: f64) -> (f64, f64) {
     let (mut lo, mut hi) = (0.0f64, 0.0f64);
-    for v in values.filter(|v| v.is_finite()) {
+    // Values beyond 1e150 are drawn at the border: a range that wide has no finite width.
+    for v in values.filter(|v| v.is_finite() && v.abs() < 1e150) {
         lo = lo.min(v);
         hi = hi.max(v);
     }
@@ -62,12 +63,20 @@ fn range(values: impl Iterator<Item = f64>, min_span: f64) -> (f64, f64) {
     }
 }
 
-/// The maximal runs of finite points: a line is drawn per run, so NaN or infinity leave a gap.
-fn finite_runs(points: impl Iterator<Item = (f64, f64)>) -> Vec<Vec<(f64, f64)>> {
+/// A view: the x and y ranges of a chart.
+type View = ((f64, f64), (f64, f64));
+
+/// The maximal runs of finite points, each point clamped to the view widened by its size on every side:
+/// a line is drawn per run, so NaN or infinity leave a gap, and a point far outside the view is drawn at
+/// its border (plotters' pixel arithmetic overflows on points very far out).
+fn finite_runs(points: impl Iterator<Item = (f64, f64)>, view: View) -> Vec<Vec<(f64, f64)>> {
+    let clamp = |v: f64, (lo, hi): (f64, f64)| v.clamp(lo - (hi - lo), hi + (hi - lo));
     let mut runs = vec![Vec::new()];
     for (x, y) in points {
         if x.is_finite() && y.is_finite() {
-            runs.last_mut().expect("one run at least").push((x, y));
+            runs.last_mut()
+                .expect("one run at least")
+                .push((clamp(x, view.0), clamp(y, view.1)));
         } else if !runs.last().expect("one run at least").is_empty() {
             runs.push(Vec::new());
         }
@@ -203,7 +212,7 @@ fn distance_panel(
             .iter()
             .enumerate()
             .map(|(k, rec)| (rec.t, r.distances[k * nb + b] * scale));
-        for run in finite_runs(points) {
+        for run in finite_runs(points, ((0.0, t_end), (lo, hi))) {
             chart.draw_series(LineSeries::new(run, c.stroke_width(2)))?;
         }
         entries.push((r.boundaries[b].clone(), c, false));
@@ -463,18 +472,18 @@ fn path_panel(r: &RunResult, area: &Area) -> Res {
         .y_label_formatter(&tick)
         .draw()?;
     for (t, c) in chart_traces {
-        for line in t {
+        for line in t.into_iter().flat_map(|l| finite_runs(l.into_iter(), view)) {
             chart.draw_series(LineSeries::new(line, c.stroke_width(2)))?;
         }
     }
     if !goal.is_empty() {
-        for run in finite_runs(goal.iter().copied()) {
+        for run in finite_runs(goal.iter().copied(), view) {
             chart.draw_series(DashedLineSeries::new(run, 6, 4, GOAL.stroke_width(2)))?;
         }
         entries.insert(0, (goal_name.to_string(), GOAL, true));
     }
     if moved {
-        for run in finite_runs(tool.iter().copied()) {
+        for run in finite_runs(tool.iter().copied(), view) {
             chart.draw_series(LineSeries::new(run, TOOL.stroke_width(2)))?;
         }
         entries.insert(0, ("tool".to_string(), TOOL, false));
@@ -500,11 +509,15 @@ mod tests {
         );
         let (lo, hi) = range([1e308, -1e308].into_iter(), 1.0);
         assert!(lo.is_finite() && hi.is_finite() && lo < hi);
+        // A point far outside the view is drawn at its border (widened by the view's size).
+        let runs = finite_runs([(0.0, 1e300)].into_iter(), ((0.0, 1.0), (0.0, 1.0)));
+        assert_eq!(runs, vec![vec![(0.0, 2.0)]]);
     }
 
     #[test]
     fn gaps_at_non_finite_points() {
-        let runs = finite_runs([(0.0, 1.0), (1.0, f64::NAN), (2.0, 2.0), (3.0, 3.0)].into_iter());
+        let points = [(0.0, 1.0), (1.0, f64::NAN), (2.0, 2.0), (3.0, 3.0)];
+        let runs = finite_runs(points.into_iter(), ((0.0, 3.0), (0.0, 3.0)));
         assert_eq!(runs, vec![vec![(0.0, 1.0)], vec![(2.0, 2.0), (3.0, 3.0)]]);
     }
 

@@ -197,6 +197,16 @@ fn default_settle() -> f64 {
 /// 1 ms.
 pub const MAX_CYCLES: usize = 1_000_000;
 
+/// The shortest control period a scenario may have (s): a microsecond, far below any real cycle, and far
+/// above periods whose inverse is no number.
+pub const MIN_DT: f64 = 1e-6;
+/// The longest control period a scenario may have (s).
+pub const MAX_DT: f64 = 1.0;
+
+/// How far from the base (m, in each coordinate) a target or hand waypoint may lie: the Panda reaches
+/// under a metre, so a waypoint farther than this is a typing error, refused before it reaches the solver.
+pub const MAX_WAYPOINT_DISTANCE: f64 = 10.0;
+
 /// The longest scenario name.
 pub const MAX_NAME_LEN: usize = 64;
 
@@ -358,8 +368,14 @@ impl Scenario {
                 m.to_string(),
             ))
         };
-        if !(self.dt.is_finite() && self.dt > 0.0) {
-            return err("dt", "must be positive and finite");
+        if !(MIN_DT..=MAX_DT).contains(&self.dt) {
+            return err(
+                "dt",
+                &format!(
+                    "{} s: must be in [{MIN_DT}, {MAX_DT}] s",
+                    crate::report::short(self.dt)
+                ),
+            );
         }
         if self.cycles == 0 {
             return err("cycles", "must be at least 1");
@@ -379,6 +395,19 @@ impl Scenario {
             }
             if !p.waypoints.iter().flatten().all(|v| v.is_finite()) {
                 return err(field, "waypoints must be finite");
+            }
+            if let Some(w) = p
+                .waypoints
+                .iter()
+                .find(|w| w[1..].iter().any(|c| c.abs() > MAX_WAYPOINT_DISTANCE))
+            {
+                return err(
+                    field,
+                    &format!(
+                        "the waypoint at t = {} lies more than {MAX_WAYPOINT_DISTANCE} m from the base",
+                        crate::report::short(w[0])
+                    ),
+                );
             }
             if p.waypoints.windows(2).any(|w| w[1][0] <= w[0][0]) {
                 return err(field, "waypoint times must increase");

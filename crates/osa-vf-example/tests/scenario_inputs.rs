@@ -92,7 +92,17 @@ fn node<'a>(v: &'a mut Value, path: &[PathStep]) -> &'a mut Value {
 fn mutate(v: &mut Value, rng: &mut fastrand::Rng) {
     let mut all = Vec::new();
     paths(v, &mut Vec::new(), &mut all);
-    let path = &all[rng.usize(..all.len())];
+    // Half the time a fixture's own parameter (constraints[i].key): they are few among the nodes of a
+    // file, and they are what sizes the tableau and feeds the library.
+    let params: Vec<&Vec<PathStep>> = all
+        .iter()
+        .filter(|p| p.len() == 3 && matches!(&p[0], PathStep::Key(k) if k == "constraints"))
+        .collect();
+    let path = if !params.is_empty() && rng.bool() {
+        params[rng.usize(..params.len())]
+    } else {
+        &all[rng.usize(..all.len())]
+    };
     let n = node(v, path);
     match rng.u8(..8) {
         0..=2 if n.is_number() || n.is_array() => {
@@ -156,7 +166,7 @@ fn mutated_shipped_scenarios_never_crash_hang_or_lie() {
     let (mut refused, mut ran, mut failed_safe) = (0, 0, 0);
     for name in BUILTIN {
         let base: Value = serde_json::from_str(builtin_text(name).unwrap()).unwrap();
-        for case in 0..120 {
+        for case in 0..400 {
             let mut v = base.clone();
             for _ in 0..rng.usize(1..4) {
                 mutate(&mut v, &mut rng);
@@ -314,4 +324,43 @@ fn an_absurd_start_is_refused_naming_the_joint() {
         }
         other => panic!("expected a scenario error, got {other:?}"),
     }
+}
+
+/// Found by the mutations: a 7-joint problem that stops at the solver's iteration limit (an admittance
+/// `gain_along` of 9e15 (m/s)/N). The command is zero (checked by `inputs_that_once_failed_now_pass`);
+/// what is still missing is in the layers below: the active-set solver should not need its 1000 changes
+/// for 7 variables, and the controller's report names no fixture for an iteration limit.
+#[test]
+#[ignore = "the optimizer's scaling and the controller's report (issue 16 section 2), not the example"]
+fn a_badly_scaled_admittance_is_solved_or_names_its_fixture() {
+    let s = Scenario::from_json(&input("m01_cooperative_gain_along_9e15.json"), "m01").unwrap();
+    let r = run_scenario(
+        &s,
+        &RunOptions {
+            cycles: Some(20),
+            backend: None,
+        },
+    )
+    .unwrap();
+    assert!(
+        r.failed_cycles == 0 || !r.named_fixtures.is_empty(),
+        "{:?}",
+        r.failures.first()
+    );
+}
+
+/// Found by the mutations: a target waypoint 1.8e19 m away drove the solver to its iteration limit; it is
+/// refused at load, naming the field.
+#[test]
+fn a_waypoint_out_of_reach_is_refused() {
+    let (_, field, m) = refusal(&input("m02_teleoperation_waypoint_1e19.json"));
+    assert_eq!(field.as_deref(), Some("target.waypoints"), "{m}");
+}
+
+/// Found by the mutations: a period of 1e-310 s (its inverse is no number) failed every cycle with no
+/// fixture to name; it is refused at load.
+#[test]
+fn a_period_without_an_inverse_is_refused() {
+    let (_, field, m) = refusal(&input("m03_conflict_dt_1e-310.json"));
+    assert_eq!(field.as_deref(), Some("dt"), "{m}");
 }
