@@ -377,3 +377,68 @@ pub fn write_svg(r: &RunResult, dir: &Path) -> Result<PathBuf, Error> {
     crate::plot::draw(r, &path).map_err(|e| Error::Plot(e.to_string()))?;
     Ok(path)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::{RunOptions, run_scenario};
+    use crate::{Scenario, Summary};
+
+    fn short_run(name: &str, cycles: usize) -> RunResult {
+        let options = RunOptions {
+            cycles: Some(cycles),
+            backend: None,
+        };
+        run_scenario(&Scenario::load(name).unwrap(), &options).unwrap()
+    }
+
+    #[test]
+    fn numbers_never_print_minus_zero_or_in_full() {
+        assert_eq!(fixed(-1e-7, 3), "0.000");
+        assert_eq!(fixed(-1.5, 1), "-1.5");
+        assert_eq!(fixed(1e308, 3), "1.000e308");
+        assert_eq!(short(1e-310), "1e-310");
+    }
+
+    #[test]
+    fn csv_columns_are_snake_case_with_units() {
+        let header = csv_header(&short_run("teleoperation", 2));
+        assert!(!header.contains(' '), "{header}");
+        for column in [
+            "t_s",
+            "tool_x_m",
+            "target_z_m",
+            "force_y_n",
+            "dist_table_m",
+            "dist_tube_m",
+            "dist_joint_limits_rad",
+            "dist_joint_velocity_limits_rad_per_s",
+        ] {
+            assert!(header.split(',').any(|c| c == column), "{column}: {header}");
+        }
+        let hand = csv_header(&short_run("cooperative", 2));
+        assert!(hand.contains(",hand_x_m,"), "{hand}");
+    }
+
+    #[test]
+    fn table_columns_hold_their_cells_and_units_are_named() {
+        let runs = [short_run("teleoperation", 50), short_run("cooperative", 50)];
+        let summaries: Vec<Summary> = runs.iter().map(Summary::of).collect();
+        let text = table(&summaries);
+        let lines: Vec<&str> = text.lines().collect();
+        let status_at = lines[0].find("  statuses").unwrap();
+        for row in &lines[1..3] {
+            assert_eq!(row.find("  OK x"), Some(status_at), "{text}");
+        }
+        let closest = lines
+            .iter()
+            .find(|l| l.starts_with("  teleoperation: closest approach"))
+            .unwrap();
+        assert!(
+            closest.contains(" mm") && closest.contains(" mrad,"),
+            "{closest}"
+        );
+        assert!(closest.contains(" mrad/s"), "{closest}");
+        assert!(!text.contains("-0.000"), "{text}");
+    }
+}
