@@ -193,12 +193,22 @@ fn rows_match_finite_differences_of_triangle_distances() {
                     expected.push((ti, c, dt));
                 }
             }
-            assert_eq!(f.a.len(), expected.len(), "config {q:?} case {k}: rows");
-            assert!(f.a.len() > k, "case {k}: {} rows", f.a.len());
+            let nf = expected.len();
+            assert_eq!(f.a.len(), nf + 6, "config {q:?} case {k}: rows");
+            assert!(nf > k, "case {k}: {nf} rows");
             assert_eq!(mesh.size(&arm.state).inequality_rows, f.a.len());
+            // The step box: |J_p x| <= (b - m) / sqrt(3) per axis.
+            for axis in 0..3 {
+                let g = gradient(|q| flange_p(q)[axis], &q, 1e-6);
+                for (r, sign) in [(nf + 2 * axis, 1.0), (nf + 2 * axis + 1, -1.0)] {
+                    let sg: Vec<f64> = g.iter().map(|x| sign * x).collect();
+                    assert_close(&f.a[r], &sg, 1e-7, "step box row");
+                    assert!((f.b[r] + (b - m) / 3f64.sqrt()).abs() < 1e-15);
+                }
+            }
             // Rows are sorted by distance; match each to an unused expected face (ties in any order).
             let mut used = vec![false; expected.len()];
-            for i in 0..f.a.len() {
+            for i in 0..nf {
                 if i > 0 {
                     assert!(f.b[i] <= f.b[i - 1] + 1e-15, "sorted by distance");
                 }
@@ -222,7 +232,7 @@ fn rows_come_and_go_and_are_capped() {
     let q = Q_HOME;
     let h = Vector3::new(0.05, 0.05, 0.05);
     let arm = ArmState::new(&q);
-    // Far: no rows.
+    // Far: the step box only.
     let mut far =
         MeshForbiddenRegion::cuboid("flange", place(&q, Vector3::new(0.0, 0.0, 0.2)), h, 0.05)
             .unwrap();
@@ -232,9 +242,10 @@ fn rows_come_and_go_and_are_capped() {
             .unwrap()
             .a
             .len(),
-        0
+        6
     );
-    // Inside: one recovery row pushing out of the nearest face (+z, 1 cm deep).
+    // Inside: one recovery row pushing out of the nearest face (+z, 1 cm deep) at the default rate
+    // (0.02 m/s over 0.01 s), the recovery slack, the face's three side rows and the step box.
     let mut inside =
         MeshForbiddenRegion::cuboid("flange", place(&q, Vector3::new(0.0, 0.01, 0.04)), h, 0.05)
             .unwrap()
@@ -242,8 +253,11 @@ fn rows_come_and_go_and_are_capped() {
             .unwrap();
     inside.initialize(&arm.state).unwrap();
     let f = fill(&mut inside, &arm.state, Mode::JointIncrement, 0.01).unwrap();
-    assert_eq!(f.a.len(), 1);
-    assert!((f.b[0] - (0.01 + 0.002)).abs() < 1e-12);
+    assert_eq!(f.a.len(), 4 + 6);
+    assert!((f.b[0] - 0.02 * 0.01).abs() < 1e-15);
+    assert_eq!(f.a_slack[0], vec![0.02 * 0.01]);
+    assert_eq!((f.slack_costs[0], f.slack_limits[0]), (1e3, 1.0));
+    assert!(f.b[1..4].iter().all(|&b| b <= 0.0), "side rows hold at x = 0");
     let g = gradient(|qq| flange_p(qq).z, &q, 1e-6);
     assert_close(&f.a[0], &g, 1e-7, "recovery row = +z");
     // Beyond a corner: the three faces' closest points are the same vertex, merged into one row.
@@ -251,7 +265,7 @@ fn rows_come_and_go_and_are_capped() {
     let mut vertex = MeshForbiddenRegion::cuboid("flange", place(&q, rel), h, 0.05).unwrap();
     vertex.initialize(&arm.state).unwrap();
     let f = fill(&mut vertex, &arm.state, Mode::JointIncrement, 0.01).unwrap();
-    assert_eq!(f.a.len(), 1);
+    assert_eq!(f.a.len(), 1 + 6);
     assert!((f.b[0] + (0.01f64.powi(2) + 0.02f64.powi(2) + 0.03f64.powi(2)).sqrt()).abs() < 1e-12);
     // Above the top face near a corner: the top face and the two side faces (through their edges), or
     // the nearest one when capped.
@@ -259,14 +273,16 @@ fn rows_come_and_go_and_are_capped() {
     let mut corner = MeshForbiddenRegion::cuboid("flange", place(&q, rel), h, 0.05).unwrap();
     corner.initialize(&arm.state).unwrap();
     let f3 = fill(&mut corner, &arm.state, Mode::JointIncrement, 0.01).unwrap();
-    assert!(f3.a.len() >= 3, "{} rows", f3.a.len());
+    assert!(f3.a.len() >= 3 + 6, "{} rows", f3.a.len());
     let mut capped = MeshForbiddenRegion::cuboid("flange", place(&q, rel), h, 0.05)
         .unwrap()
         .with_max_rows(1)
         .unwrap();
     capped.initialize(&arm.state).unwrap();
     let f1 = fill(&mut capped, &arm.state, Mode::JointIncrement, 0.01).unwrap();
-    assert_eq!(f1.a.len(), 1);
+    assert_eq!(f1.a.len(), 1 + 6);
+    // The step box shrinks to the nearest dropped feature (f3's second row, gain 1, margin 0: -d_2).
+    assert!((f1.b[1] - f3.b[1] / 3f64.sqrt()).abs() < 1e-12, "{} {}", f1.b[1], f3.b[1]);
     assert_eq!(f1.b[0], f3.b[0]);
     assert!(
         (f1.b[0] + 0.01).abs() < 1e-12,
@@ -311,11 +327,13 @@ fn velocity_mode_and_slack() {
     let dt = 0.002;
     let inc = fill(&mut mesh, &arm.state, Mode::JointIncrement, dt).unwrap();
     let vel = fill(&mut mesh, &arm.state, Mode::JointVelocity, dt).unwrap();
-    assert!(inc.a.len() >= 3);
+    assert!(inc.a.len() >= 3 + 6);
     for i in 0..inc.a.len() {
         let scaled: Vec<f64> = inc.a[i].iter().map(|x| x * dt).collect();
         assert_close(&vel.a[i], &scaled, 1e-15, "velocity row");
-        assert_eq!(inc.a_slack[i], vec![1.0]);
+        // The user's slack softens the feature rows, not the step box.
+        let soft = if i < inc.a.len() - 6 { 1.0 } else { 0.0 };
+        assert_eq!(inc.a_slack[i], vec![soft]);
     }
     assert_eq!(vel.b, inc.b);
     assert_eq!((inc.slack_costs[0], inc.slack_limits[0]), (5.0, 0.003));
@@ -384,7 +402,8 @@ fn box_loop(mode: Mode, steps: usize, start_inside: bool) -> (f64, f64, Vec<f64>
         0.01,
         |arm, step, z| {
             let sd = probe.signed_distance(&arm.state.kinematics(tool).position());
-            if !start_inside || step > 40 {
+            // From inside: out at the recovery rate (0.02 m/s, 0.2 mm per cycle) from 1.5 cm deep.
+            if !start_inside || step > 120 {
                 min_sd = min_sd.min(sd);
                 assert!(sd >= m - 1e-4, "step {step}: signed distance {sd}");
             }
