@@ -30,7 +30,14 @@ fn eight_sided_tube_reaches_its_exact_wall() {
     for dt in PERIODS {
         // The target is outside the tube: the point is pulled to the wall, sliding round it.
         let tube = Cylinder::inside("p", Vector3::zeros(), Vector3::z(), r, 8).unwrap();
-        let mut l = PointLoop::new(Vector3::zeros(), Vector3::new(0.05, 0.02, 0.0), 0.1 * dt, tube, None, dt);
+        let mut l = PointLoop::new(
+            Vector3::zeros(),
+            Vector3::new(0.05, 0.02, 0.0),
+            0.1 * dt,
+            tube,
+            None,
+            dt,
+        );
         let mut closest = f64::INFINITY;
         let mut worst = 0.0f64;
         for k in 0..((2.0 / dt) as usize).min(1000) {
@@ -41,11 +48,17 @@ fn eight_sided_tube_reaches_its_exact_wall() {
             worst = worst.max(rho(&l.p) - r);
         }
         // Main held the point at r cos(pi / 8): 2.28 mm from the wall.
-        assert!(closest < 1e-6, "dt {dt}: never closer than {closest} m to the wall");
+        assert!(
+            closest < 1e-6,
+            "dt {dt}: never closer than {closest} m to the wall"
+        );
         // Past the wall at most by the documented second-order term |D_t|^2 / (2 r): the tangential step is
         // at most 0.1 m/s dt.
         let bound = (0.1 * dt).powi(2) / (2.0 * r) + 1e-12;
-        assert!(worst <= bound, "dt {dt}: {worst} m past the wall (bound {bound})");
+        assert!(
+            worst <= bound,
+            "dt {dt}: {worst} m past the wall (bound {bound})"
+        );
     }
 }
 
@@ -61,7 +74,16 @@ fn polygon_sides_are_bounded() {
             other => panic!("{sides} sides: {other:?}"),
         }
     }
-    assert!(Cylinder::inside("tool", Vector3::zeros(), Vector3::y(), 0.05, MAX_POLYGON_SIDES).is_ok());
+    assert!(
+        Cylinder::inside(
+            "tool",
+            Vector3::zeros(),
+            Vector3::y(),
+            0.05,
+            MAX_POLYGON_SIDES
+        )
+        .is_ok()
+    );
 }
 
 /// Runs a recovery from `start` with the target held at `start` (the tracking objective resists the push
@@ -88,13 +110,19 @@ fn recover(
             "{what} dt {dt}: cycle {k}: step {step:?}"
         );
         let d = distance(&l.p);
-        assert!(d <= d0 + 1e-12, "{what} dt {dt}: cycle {k}: deeper, {d} > {d0}");
+        assert!(
+            d <= d0 + 1e-12,
+            "{what} dt {dt}: cycle {k}: deeper, {d} > {d0}"
+        );
         if d <= 1e-9 && back.is_none() {
             back = Some(k);
         }
     }
     let back = back.unwrap_or_else(|| panic!("{what} dt {dt}: never recovered"));
-    assert!(back <= expected, "{what} dt {dt}: back after {back} cycles, expected {expected}");
+    assert!(
+        back <= expected,
+        "{what} dt {dt}: back after {back} cycles, expected {expected}"
+    );
 }
 
 #[test]
@@ -108,8 +136,20 @@ fn tube_recovers_from_the_margin_band_and_from_outside() {
                 .unwrap()
         };
         let out = |p: &Vector3<f64>| rho(p) - (r - m);
-        recover("tube band", tube(), Vector3::new(r - 0.001, 0.0, 0.0), dt, out);
-        recover("tube past", tube(), Vector3::new(0.0, r + 0.002, 0.01), dt, out);
+        recover(
+            "tube band",
+            tube(),
+            Vector3::new(r - 0.001, 0.0, 0.0),
+            dt,
+            out,
+        );
+        recover(
+            "tube past",
+            tube(),
+            Vector3::new(0.0, r + 0.002, 0.01),
+            dt,
+            out,
+        );
     }
 }
 
@@ -124,8 +164,20 @@ fn rod_recovers_from_the_margin_band_and_from_inside() {
                 .unwrap()
         };
         let inn = |p: &Vector3<f64>| (r + m) - rho(p);
-        recover("rod band", rod(), Vector3::new(r + 0.001, 0.0, 0.0), dt, inn);
-        recover("rod inside", rod(), Vector3::new(0.0, r - 0.003, 0.0), dt, inn);
+        recover(
+            "rod band",
+            rod(),
+            Vector3::new(r + 0.001, 0.0, 0.0),
+            dt,
+            inn,
+        );
+        recover(
+            "rod inside",
+            rod(),
+            Vector3::new(0.0, r - 0.003, 0.0),
+            dt,
+            inn,
+        );
     }
 }
 

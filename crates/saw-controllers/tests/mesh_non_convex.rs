@@ -68,7 +68,10 @@ fn l_prism_still_target_in_the_concave_corner() {
         });
         // It settles on the concave edge, still (main: alternated between the two faces 5 mm deep).
         let end = path[path.len() - 1];
-        assert!((end - Vector3::new(0.03, 0.0, 0.03)).norm() < 1e-6, "dt {dt}: end {end:?}");
+        assert!(
+            (end - Vector3::new(0.03, 0.0, 0.03)).norm() < 1e-6,
+            "dt {dt}: end {end:?}"
+        );
         assert!(last_motion(&path, 100) < 1e-9, "dt {dt}: still moving");
     }
 }
@@ -79,11 +82,17 @@ fn l_prism_moving_target_slides_along_the_concave_edge() {
     for dt in PERIODS {
         let cycles = (8.0 / dt) as usize;
         let period = 2.0; // seconds per sweep
-        let path = run(&mesh, Vector3::new(0.06, 0.0, 0.06), dt, cycles.min(2000), |k| {
-            let t = k as f64 * dt;
-            let w = 2.0 * std::f64::consts::PI * t / period;
-            Vector3::new(0.025, 0.03 * w.sin(), 0.025 + 0.002 * (3.0 * w).cos())
-        });
+        let path = run(
+            &mesh,
+            Vector3::new(0.06, 0.0, 0.06),
+            dt,
+            cycles.min(2000),
+            |k| {
+                let t = k as f64 * dt;
+                let w = 2.0 * std::f64::consts::PI * t / period;
+                Vector3::new(0.025, 0.03 * w.sin(), 0.025 + 0.002 * (3.0 * w).cos())
+            },
+        );
         // Once on the edge it stays on it, x and z fixed (main: oscillated 0.5 mm deep).
         for p in &path[path.len() / 2..] {
             assert!(
@@ -115,7 +124,10 @@ fn u_channel_into_both_concave_corners() {
             Vector3::new(0.02, 0.0, 0.02)
         });
         let end = path[path.len() - 1];
-        assert!((end - Vector3::new(0.03, 0.0, 0.03)).norm() < 1e-6, "dt {dt}: end {end:?}");
+        assert!(
+            (end - Vector3::new(0.03, 0.0, 0.03)).norm() < 1e-6,
+            "dt {dt}: end {end:?}"
+        );
         assert!(last_motion(&path, 100) < 1e-9, "dt {dt}: still moving");
         // Moving: the target sweeps under the slot's floor from wall to wall and beyond.
         let cycles = ((6.0 / dt) as usize).min(3000);

@@ -35,15 +35,20 @@ impl Body {
         s.add_kinematics(k).unwrap();
         let mut c = Controller::new(6, Mode::JointIncrement, s);
         let t = frame.translation.vector;
-        let follow = Follow::to_pose("tip", Isometry3::translation(t.x, t.y, t.z), CartesianRows::Linear)
-            .unwrap()
-            .with_max_step(0.1 * dt, f64::INFINITY)
-            .unwrap();
+        let follow = Follow::to_pose(
+            "tip",
+            Isometry3::translation(t.x, t.y, t.z),
+            CartesianRows::Linear,
+        )
+        .unwrap()
+        .with_max_step(0.1 * dt, f64::INFINITY)
+        .unwrap();
         c.add("target", follow).unwrap();
         c.add("damping", Damping::new(6, 0.01).unwrap()).unwrap();
         c.add("rcm", rcm).unwrap();
         if let Some(v) = v_max {
-            c.add("speed", JointVelocityLimits::new("body", &[v; 6]).unwrap()).unwrap();
+            c.add("speed", JointVelocityLimits::new("body", &[v; 6]).unwrap())
+                .unwrap();
         }
         Body { c, frame, dt }
     }
@@ -103,7 +108,10 @@ fn eight_gon_reaches_the_exact_tolerance() {
             max_e = max_e.max(b.offset(&centre));
         }
         // Main: at most tol cos(pi / 8) = 1.848 mm. Past tol at most by the documented second-order term.
-        assert!(max_e > TOL - 1e-6, "dt {dt}: the offset reached only {max_e}");
+        assert!(
+            max_e > TOL - 1e-6,
+            "dt {dt}: the offset reached only {max_e}"
+        );
         assert!(max_e < TOL + 1e-4, "dt {dt}: the offset reached {max_e}");
     }
 }
@@ -128,7 +136,10 @@ fn recovers_from_beyond_the_tolerance_with_velocity_limits() {
             }
         }
         let back = back.expect("recovered");
-        assert!(back <= expected, "dt {dt}: back after {back}, expected {expected}");
+        assert!(
+            back <= expected,
+            "dt {dt}: back after {back}, expected {expected}"
+        );
     }
 }
 

@@ -42,7 +42,8 @@ fn inside_rows_match_finite_differences() {
         let delta = radial(&a, &u, &p0);
         let e1 = delta.normalize();
         let e2 = u.cross(&e1);
-        let rho0 = (r - m) * (PI / sides as f64).cos();
+        // The circumscribed polygon, face 0 tangent at the nearest point of the circle r - m.
+        let rho0 = r - m;
         for i in 0..sides {
             let th = 2.0 * PI * i as f64 / sides as f64;
             let n = e1 * th.cos() + e2 * th.sin();
@@ -152,10 +153,7 @@ fn slack_softens_every_row() {
     for row in &f.a {
         assert!(row.iter().all(|x| x.is_finite()));
     }
-    assert!(
-        f.b.iter()
-            .all(|b| (b + 0.5 * 0.05 * (PI / 5.0).cos()).abs() < 1e-12)
-    );
+    assert!(f.b.iter().all(|b| (b + 0.5 * 0.05).abs() < 1e-12));
 }
 
 #[test]
@@ -255,10 +253,7 @@ fn closed_loop_inside_tube_never_leaves() {
         },
     );
     // The boundary was reached (the test is not vacuous) and the point moved along the tube.
-    assert!(
-        max_rho > (r - m) * (PI / sides as f64).cos() - 1e-3,
-        "max rho {max_rho}"
-    );
+    assert!(max_rho > (r - m) - 1e-3, "max rho {max_rho}");
     assert!(max_along > 0.05, "moved along the axis {max_along}");
 }
 

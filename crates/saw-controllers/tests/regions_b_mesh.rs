@@ -257,7 +257,10 @@ fn rows_come_and_go_and_are_capped() {
     assert!((f.b[0] - 0.02 * 0.01).abs() < 1e-15);
     assert_eq!(f.a_slack[0], vec![0.02 * 0.01]);
     assert_eq!((f.slack_costs[0], f.slack_limits[0]), (1e3, 1.0));
-    assert!(f.b[1..4].iter().all(|&b| b <= 0.0), "side rows hold at x = 0");
+    assert!(
+        f.b[1..4].iter().all(|&b| b <= 0.0),
+        "side rows hold at x = 0"
+    );
     let g = gradient(|qq| flange_p(qq).z, &q, 1e-6);
     assert_close(&f.a[0], &g, 1e-7, "recovery row = +z");
     // Beyond a corner: the three faces' closest points are the same vertex, merged into one row.
@@ -282,7 +285,12 @@ fn rows_come_and_go_and_are_capped() {
     let f1 = fill(&mut capped, &arm.state, Mode::JointIncrement, 0.01).unwrap();
     assert_eq!(f1.a.len(), 1 + 6);
     // The step box shrinks to the nearest dropped feature (f3's second row, gain 1, margin 0: -d_2).
-    assert!((f1.b[1] - f3.b[1] / 3f64.sqrt()).abs() < 1e-12, "{} {}", f1.b[1], f3.b[1]);
+    assert!(
+        (f1.b[1] - f3.b[1] / 3f64.sqrt()).abs() < 1e-12,
+        "{} {}",
+        f1.b[1],
+        f3.b[1]
+    );
     assert_eq!(f1.b[0], f3.b[0]);
     assert!(
         (f1.b[0] + 0.01).abs() < 1e-12,

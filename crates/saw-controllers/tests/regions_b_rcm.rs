@@ -55,14 +55,26 @@ fn polygon_rows_match_finite_differences() {
         let s = tip(&q).1;
         let e1 = e.normalize();
         let e2 = s.cross(&e1);
-        let rho0 = tol * (PI / sides as f64).cos();
+        let rho0 = tol; // circumscribed, face 0 tangent at the nearest point
         for i in 0..sides {
             let th = 2.0 * PI * i as f64 / sides as f64;
             let u = e1 * th.cos() + e2 * th.sin();
             let g = gradient(|q| u.dot(&shaft_offset(q, &r)), &q, 1e-6);
             let minus_g: Vec<f64> = g.iter().map(|x| -x).collect();
             assert_close(&f.a[i], &minus_g, 1e-8, "rcm row");
-            assert!((f.b[i] + gain * (rho0 - u.dot(&e))).abs() < 1e-12);
+            // Beyond the tolerance (3 mm > 2 mm) a row whose gap is negative recovers: rhs
+            // min(k (-g), rate dt) with the default rate 0.02 m/s over 0.01 s, on the recovery slack.
+            let gap = rho0 - u.dot(&e);
+            let want = if gap < 0.0 {
+                (gain * -gap).min(0.02 * 0.01)
+            } else {
+                -gain * gap
+            };
+            assert!(
+                (f.b[i] - want).abs() < 1e-12,
+                "row {i}: {} vs {want}",
+                f.b[i]
+            );
         }
     }
 }
@@ -83,7 +95,7 @@ fn tessellation_uses_the_exact_pi() {
             assert!(sum.abs() < 1e-13, "{sides} sides: column {j} sums to {sum}");
         }
         // rhs_i = -(rho0 - |e| cos(2 pi i / m)): the cosines are exact.
-        let rho0 = 0.002 * (PI / sides as f64).cos();
+        let rho0 = 0.002;
         for i in 0..sides {
             let c = (f.b[i] + rho0) / 0.001;
             let want = (2.0 * PI * i as f64 / sides as f64).cos();
@@ -159,7 +171,7 @@ fn velocity_mode_and_slack() {
     let f = fill(&mut rcm, &arm.state, Mode::JointIncrement, dt).unwrap();
     assert!(f.a.iter().flatten().all(|x| x.is_finite()));
     for b in f.b {
-        assert!((b + 0.001 * (PI / 6.0).cos()).abs() < 1e-12);
+        assert!((b + 0.001).abs() < 1e-12);
     }
 }
 
@@ -265,8 +277,9 @@ fn closed_loop_shaft_pivots_about_the_centre() {
         .unwrap()
         .with_gain(0.5)
         .unwrap();
-    // Documented tolerance: |c - p_t| phi^2 / 2 with phi ~ 0.02 rad per cycle (2 mm at 10 cm): 2e-5.
-    let (travelled, _, _) = pivot_loop(rcm, Mode::JointIncrement, 1000, tol + 5e-5);
+    // Documented tolerance: |c - p_t| phi^2 / 2 with phi ~ 0.02 rad per cycle (2 mm at 10 cm): 2e-5, plus
+    // the circumscribed polygon's |de_t|^2 / (2 tol) for the offset's tangential change per cycle.
+    let (travelled, _, _) = pivot_loop(rcm, Mode::JointIncrement, 1000, tol + 1.5e-4);
     assert!(travelled > 0.04, "the tip moved {travelled}");
 }
 
@@ -283,8 +296,8 @@ fn closed_loop_exact_rcm() {
 #[test]
 fn joint_velocity_mode_gives_the_same_motion() {
     let make = || Rcm::new("tool", Vector3::z(), Vector3::zeros(), 8, 0.001).unwrap();
-    let (_, q_inc, x_inc) = pivot_loop(make(), Mode::JointIncrement, 80, 0.0011);
-    let (_, q_vel, x_vel) = pivot_loop(make(), Mode::JointVelocity, 80, 0.0011);
+    let (_, q_inc, x_inc) = pivot_loop(make(), Mode::JointIncrement, 80, 0.00115);
+    let (_, q_vel, x_vel) = pivot_loop(make(), Mode::JointVelocity, 80, 0.00115);
     let tol = regions_b_support::agreement();
     assert_close(&q_inc, &q_vel, tol, "final q");
     for (xi, xv) in x_inc.iter().zip(&x_vel) {

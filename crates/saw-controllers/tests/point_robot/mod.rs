@@ -41,17 +41,25 @@ impl PointLoop {
         dt: f64,
     ) -> Self {
         let mut c = Controller::new(3, Mode::JointIncrement, point_state(p));
-        let follow = Follow::to_pose("p", Isometry3::translation(target.x, target.y, target.z), CartesianRows::Linear)
-            .unwrap()
-            .with_max_step(max_step, f64::INFINITY)
-            .unwrap();
+        let follow = Follow::to_pose(
+            "p",
+            Isometry3::translation(target.x, target.y, target.z),
+            CartesianRows::Linear,
+        )
+        .unwrap()
+        .with_max_step(max_step, f64::INFINITY)
+        .unwrap();
         c.add("target", follow).unwrap();
         c.add("region", region).unwrap();
         if let Some(v) = v_max {
             c.add("speed", JointVelocityLimits::new("xyz", &[v; 3]).unwrap())
                 .unwrap();
         }
-        PointLoop { controller: c, p, dt }
+        PointLoop {
+            controller: c,
+            p,
+            dt,
+        }
     }
 
     /// Moves the Follow target.
@@ -84,7 +92,11 @@ impl PointLoop {
 
     /// The fixture's inequality rows in the last cycle.
     pub fn rows(&self) -> usize {
-        self.controller.placement("region").unwrap().inequality.len()
+        self.controller
+            .placement("region")
+            .unwrap()
+            .inequality
+            .len()
     }
 }
 
@@ -95,7 +107,9 @@ pub fn reversals(steps: &[Vector3<f64>], floor: f64) -> usize {
         .windows(2)
         .map(|w| {
             (0..3)
-                .filter(|&i| w[0][i].abs() > floor && w[1][i].abs() > floor && w[0][i] * w[1][i] < 0.0)
+                .filter(|&i| {
+                    w[0][i].abs() > floor && w[1][i].abs() > floor && w[0][i] * w[1][i] < 0.0
+                })
                 .count()
         })
         .sum()
