@@ -6,7 +6,7 @@
 //! | JSON type | fixture |
 //! |---|---|
 //! | `plane` | [`fixtures::plane::Plane`] |
-//! | `cylinder` | [`fixtures::cylinder::Cylinder`] (inside: inscribed polygon of `sides` faces) |
+//! | `cylinder` | [`fixtures::cylinder::Cylinder`] (inside: circumscribed polygon of `sides` faces, one tangent at the nearest point) |
 //! | `joint_limits` | [`fixtures::joint_limits::JointLimits`] (URDF limits by default) |
 //! | `joint_velocity_limits` | [`fixtures::joint_velocity_limits::JointVelocityLimits`] (URDF limits by default) |
 //! | `follow` | [`fixtures::follow::Follow`] (position rows, to the kinematics `target`) |
@@ -15,7 +15,7 @@
 //! | `stay_on_axis` | [`fixtures::stay_on_axis::StayOnAxis`] |
 //! | `sensor_compliance` | [`fixtures::sensor_compliance::SensorCompliance`] (linear rows) |
 //! | `mesh` | [`fixtures::mesh::MeshForbiddenRegion::cuboid`] (faces within `bounding_distance`) |
-//! | `rcm` | [`fixtures::rcm::Rcm`] (inscribed polygon of `sides` faces) |
+//! | `rcm` | [`fixtures::rcm::Rcm`] (circumscribed polygon of `sides` faces, one tangent at the nearest point) |
 
 use nalgebra::Vector3;
 use saw_controllers::Controller;

@@ -452,7 +452,8 @@ pub struct CylinderParams {
     /// Inside (default) or outside.
     #[serde(default)]
     pub outside: bool,
-    /// Faces of the inscribed polygon that approximates the tube from inside (>= 3, default 8).
+    /// Faces of the circumscribed polygon that bounds the tube from inside, one tangent at the nearest
+    /// point (3 ..= 1024, default 8).
     #[serde(default = "eight")]
     pub sides: usize,
     /// Margin (m).
@@ -500,7 +501,7 @@ pub struct RcmParams {
     pub point: [f64; 3],
     /// Tolerance (m).
     pub tolerance: f64,
-    /// Faces of the inscribed polygon (>= 3, default 8).
+    /// Faces of the circumscribed polygon, one tangent at the nearest point (3 ..= 1024, default 8).
     #[serde(default = "eight")]
     pub sides: usize,
     /// The shaft axis in the tool frame (default z).
