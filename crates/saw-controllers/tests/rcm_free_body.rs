@@ -1,8 +1,8 @@
 //! Rcm in closed loop through the Controller with a free-flying body (six joints: the tip's translation and
 //! rotation vector in the base frame, J = I, so the shaft's motion is the commanded one up to the rotation's
 //! second-order term): the offset reaches the exact tolerance (issue 16 §1.7: an 8-gon held 1.85 mm instead
-//! of 2), recovery from beyond the tolerance with joint velocity limits, and the motion at 20 ms with a
-//! moving target (issue 16 §1.6).
+//! of 2), recovery from beyond the tolerance with joint velocity limits, and no reversal added to the tip's
+//! motion at 20 ms with a moving target.
 mod point_robot;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -154,6 +154,8 @@ fn motion_at_20_ms_with_a_moving_target() {
         b.set_target(circle(k, dt));
         steps.push(b.step());
     }
+    // A smooth circle reverses x and y twice per 2 s period: 16 in 400 cycles of 20 ms. With exact
+    // translations the RCM adds none (the chatter of issue 16 §1.6 is seen on the arm, not here).
     let n = reversals(&steps, 1e-6);
-    eprintln!("rcm at 20 ms: {n} reversals of the tip in 400 cycles");
+    assert!(n <= 16, "{n} reversals of the tip in 400 cycles");
 }
