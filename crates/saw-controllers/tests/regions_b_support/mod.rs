@@ -249,7 +249,8 @@ pub fn simulate(
 }
 
 /// As [`simulate`], through the project's optimizer, and every cycle the same tableau is also solved by the
-/// Clarabel reference: the two z must agree to `tol` (max norm). Returns the largest difference seen.
+/// Clarabel reference: the two z must agree to `tol` (max norm), or else the optimizer's z must be feasible
+/// with an objective no worse than the reference's. Returns the largest difference among agreeing cycles.
 pub fn simulate_cross_checked(
     arm: &mut ArmState,
     fixtures: &mut [&mut dyn Fixture],
@@ -290,11 +291,33 @@ pub fn simulate_cross_checked(
             .zip(&reference)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        assert!(
-            diff <= tol,
-            "step {step}: optimizer and reference differ by {diff}"
-        );
-        worst = worst.max(diff);
+        let judge = |z: &[f64]| {
+            let obj: f64 = (0..problem.c.nrows())
+                .map(|r| {
+                    let v: f64 =
+                        (0..z.len()).map(|j| problem.c[(r, j)] * z[j]).sum::<f64>() - problem.d[r];
+                    v * v
+                })
+                .sum();
+            let viol = (0..problem.a.nrows())
+                .map(|r| problem.b[r] - (0..z.len()).map(|j| problem.a[(r, j)] * z[j]).sum::<f64>())
+                .fold(0.0, f64::max);
+            (obj, viol)
+        };
+        // The objective is strictly convex (joint damping), so its minimiser is unique: when the two
+        // differ, the optimizer's answer stands only if it is feasible and no worse than the reference's
+        // (the interior-point reference loses accuracy in x when a recovery slack's large cost sets the
+        // objective's scale).
+        if diff > tol {
+            let ((obj, viol), (ref_obj, _)) = (judge(&z), judge(&reference));
+            assert!(
+                viol <= 1e-12 && obj <= ref_obj * (1.0 + 1e-12),
+                "step {step}: optimizer and reference differ by {diff}: objective {obj} (violation \
+                 {viol}) vs the reference's {ref_obj}"
+            );
+        } else {
+            worst = worst.max(diff);
+        }
         let mut q = arm.q();
         for j in 0..7 {
             q[j] += z[j];
