@@ -88,9 +88,9 @@ pub const TYPES: [&str; 11] = [
     "rcm",
 ];
 
-/// The most faces an inscribed polygon (`cylinder`, `rcm`) may have: each face is a row of every cycle's
-/// tableau, and past a few dozen the polygon is within a part in a thousand of the circle anyway.
-pub const MAX_SIDES: usize = 1024;
+/// The most faces a polygon (`cylinder`, `rcm`) may have: the fixtures' own limit, checked here too so the
+/// error names the scenario's fixture.
+pub use saw_controllers::fixtures::cylinder::MAX_POLYGON_SIDES as MAX_SIDES;
 
 /// The ranges the example checks itself, before the library sees the parameters: those it derives
 /// values from (`scale`) or that size the tableau (`sides`).
@@ -299,7 +299,8 @@ pub struct CylinderParams {
     /// Inside (default) or outside.
     #[serde(default)]
     pub outside: bool,
-    /// Faces of the inscribed polygon that approximates the tube from inside (>= 3, default 8).
+    /// Faces of the circumscribed polygon that bounds the tube from inside, one tangent at the nearest
+    /// point (3 ..= 1024, default 8).
     #[serde(default = "eight")]
     pub sides: usize,
     /// Margin (m).
@@ -347,7 +348,7 @@ pub struct RcmParams {
     pub point: [f64; 3],
     /// Tolerance (m).
     pub tolerance: f64,
-    /// Faces of the inscribed polygon (>= 3, default 8).
+    /// Faces of the circumscribed polygon, one tangent at the nearest point (3 ..= 1024, default 8).
     #[serde(default = "eight")]
     pub sides: usize,
     /// The shaft axis in the tool frame (default z).
