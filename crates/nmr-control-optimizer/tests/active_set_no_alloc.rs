@@ -5,6 +5,9 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+mod common;
+
+use common::Rng;
 use faer::{Col, Mat};
 use nmr_control_optimizer::{Problem, Settings, Solution, Solver, Status};
 
@@ -40,20 +43,11 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// Deterministic pseudo-random numbers in [-1, 1) from `seed` (a linear congruential generator's top bits).
-fn uniform_stream(mut seed: u64) -> impl FnMut() -> f64 {
-    move || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-}
-
 /// A deterministic pseudo-random problem: n variables, rank-deficient when `rank_def`, with inequalities,
 /// equalities and bounds, some of them active at the optimum.
 fn problem(n: usize, rank_def: bool, t: f64) -> Problem {
-    let mut rnd = uniform_stream(12345u64);
+    let mut rng = Rng(12345);
+    let mut rnd = || rng.uniform(-1.0, 1.0);
     let mc = if rank_def { n - 1 } else { n + 3 };
     let c = Mat::from_fn(mc, n, |_, _| rnd() * (1.0 + t));
     let d = Col::from_fn(mc, |_| 3.0 * rnd());
@@ -121,7 +115,8 @@ fn repeated_solves_do_not_allocate() {
 #[test]
 fn switching_the_factor_path_at_one_size_does_not_allocate() {
     let (n, mc) = (7, 13);
-    let mut rnd = uniform_stream(777u64);
+    let mut rng = Rng(777);
+    let mut rnd = || rng.uniform(-1.0, 1.0);
     let dense = Mat::from_fn(mc, n, |_, _| rnd());
     // Well conditioned and dense: the Gram path.
     let gram = dense.clone();
@@ -189,7 +184,8 @@ fn switching_the_factor_path_at_one_size_does_not_allocate() {
 #[test]
 fn moving_between_coordinate_systems_at_one_size_does_not_allocate() {
     for (n, mc) in [(40, 40), (40, 28)] {
-        let mut rnd = uniform_stream(4242 + mc as u64);
+        let mut rng = Rng(4242 + mc as u64);
+        let mut rnd = || rng.uniform(-1.0, 1.0);
         let ma = 2 * n;
         let c = Mat::from_fn(mc, n, |_, _| rnd());
         let a = Mat::from_fn(ma, n, |_, _| rnd());

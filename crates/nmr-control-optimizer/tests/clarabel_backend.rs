@@ -1,19 +1,11 @@
 //! The Clarabel backend on small problems with known answers: statuses, multipliers (sign convention),
 //! minimum norm, contradictions and their certificates.
 
-use faer::{Col, Mat, mat};
-use nmr_control_optimizer::{BackendKind, Constraint, Problem, Settings, Status};
+mod common;
 
-fn clarabel() -> Settings {
-    Settings {
-        backend: BackendKind::Clarabel,
-        ..Settings::default()
-    }
-}
-
-fn col(v: &[f64]) -> Col<f64> {
-    Col::from_fn(v.len(), |i| v[i])
-}
+use common::{clarabel, col};
+use faer::{Mat, mat};
+use nmr_control_optimizer::{Constraint, Problem, Settings, Status};
 
 /// Upstream's TestSolve tableau as a problem (slack limit as a bound).
 fn upstream_t4() -> Problem {

@@ -13,7 +13,7 @@ use common::problem_sets::{
     CORPUS_FAMILIES, ProblemFile, ProblemSet, Tolerances, corpus_in_repository, digits,
     max_violation_of, read_set, relative_x_error,
 };
-use common::{check_kkt, clarabel, grade_solution, native};
+use common::{clarabel, grade_solution, kkt, native};
 use nmr_control_optimizer::{Settings, Solution, Solver, Status};
 
 /// The native solver: x to max(1e-9, the file's x_tol) relative, the kind of contradiction exact; the
@@ -86,7 +86,7 @@ fn failures(
                 let known = kkt_known.contains(&file.name.as_str());
                 let v = grade_solution(file, &s, tol, if known { f64::INFINITY } else { kkt_tol })
                     .and_then(|()| match known {
-                        true if check_kkt(&file.problem, &s, kkt_tol).is_ok() => {
+                        true if kkt(&file.problem, &s, kkt_tol).is_ok() => {
                             Err("now meets the KKT tolerance: remove it from the known list".into())
                         }
                         _ => Ok(()),
@@ -135,7 +135,10 @@ fn corpus_covers_every_family() {
                 "no problem of family {family}"
             );
         }
-        let accuracy: Vec<&ProblemFile> = set.iter().filter(|f| !f.expected.x_digits.is_empty()).collect();
+        let accuracy: Vec<&ProblemFile> = set
+            .iter()
+            .filter(|f| !f.expected.x_digits.is_empty())
+            .collect();
         assert!(accuracy.len() >= 14, "{} accuracy problems", accuracy.len());
         for f in accuracy {
             assert!(f.expected.x_unique, "{}", f.name);
@@ -144,9 +147,15 @@ fn corpus_covers_every_family() {
                 assert!(significant >= 30 || s == "0", "{}: {s}", f.name);
             }
         }
-        let infeasible = set.iter().filter(|f| f.expected.status == "infeasible").count();
+        let infeasible = set
+            .iter()
+            .filter(|f| f.expected.status == "infeasible")
+            .count();
         let unique = set.iter().filter(|f| f.expected.x_unique).count();
-        assert!(infeasible >= 10 && unique >= 40, "{infeasible} infeasible, {unique} unique");
+        assert!(
+            infeasible >= 10 && unique >= 40,
+            "{infeasible} infeasible, {unique} unique"
+        );
     }
 }
 
@@ -204,7 +213,10 @@ fn native_rows_hold_to_the_feasibility_tolerance() {
         let known = known(NATIVE_ROWS_KNOWN).contains(&file.name.as_str());
         match (viol <= 10.0 * settings.feasibility_tolerance, known) {
             (false, false) => bad.push(format!("{}: violation {viol:e}", file.name)),
-            (true, true) => bad.push(format!("{}: now holds, remove it from the known list", file.name)),
+            (true, true) => bad.push(format!(
+                "{}: now holds, remove it from the known list",
+                file.name
+            )),
             (false, true) if viol > 1e-7 => bad.push(format!("{}: violation {viol:e}", file.name)),
             _ => {}
         }
@@ -217,7 +229,14 @@ fn clarabel_matches_every_reference() {
     let set = read_set(ProblemSet::Corpus);
     assert_none(
         "clarabel",
-        failures(&set, &clarabel(), false, CLARABEL, CLARABEL_KKT, known(CLARABEL_KKT_KNOWN)),
+        failures(
+            &set,
+            &clarabel(),
+            false,
+            CLARABEL,
+            CLARABEL_KKT,
+            known(CLARABEL_KKT_KNOWN),
+        ),
     );
 }
 
@@ -226,7 +245,14 @@ fn clarabel_solver_reused_across_the_corpus() {
     let set = read_set(ProblemSet::Corpus);
     assert_none(
         "clarabel, one solver",
-        failures(&set, &clarabel(), true, CLARABEL, CLARABEL_KKT, known(CLARABEL_KKT_KNOWN)),
+        failures(
+            &set,
+            &clarabel(),
+            true,
+            CLARABEL,
+            CLARABEL_KKT,
+            known(CLARABEL_KKT_KNOWN),
+        ),
     );
 }
 
@@ -240,7 +266,14 @@ fn native_on_the_development_set() {
         failures(&set, &native(), false, DEVELOPMENT, NATIVE_KKT, &[]),
     );
     for on in [true, false] {
-        let f = failures(&set, &warm(native(), on), true, DEVELOPMENT, NATIVE_KKT, &[]);
+        let f = failures(
+            &set,
+            &warm(native(), on),
+            true,
+            DEVELOPMENT,
+            NATIVE_KKT,
+            &[],
+        );
         assert_none(&format!("native, one solver, warm start {on}"), f);
     }
 }

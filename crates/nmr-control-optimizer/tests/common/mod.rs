@@ -96,83 +96,6 @@ pub fn mul(a: &Mat<f64>, x: &Col<f64>) -> Col<f64> {
     })
 }
 
-/// Checks the KKT conditions of an optimal solution with its multipliers, to `tol` (relative to the data's
-/// scale): primal feasibility, dual feasibility (lambda >= 0, nu signs), complementarity and stationarity
-/// C^T (C z - d) = A^T lambda + E^T mu + nu.
-pub fn kkt(p: &Problem, s: &Solution, tol: f64) -> Result<(), String> {
-    let n = p.num_vars();
-    let z = &s.x;
-    let viol = p.as_ref().max_violation(z.as_ref());
-    if viol > tol {
-        return Err(format!("primal violation {viol:e}"));
-    }
-    let r = mul(&p.c, z) - &p.d;
-    let ax = mul(&p.a, z);
-    let mut scale: f64 = 1.0;
-    for i in 0..p.a.nrows() {
-        let l = s.inequality_multipliers[i];
-        if l < -tol {
-            return Err(format!("lambda[{i}] = {l:e} < 0"));
-        }
-        let nrm = (0..n)
-            .map(|j| p.a[(i, j)].powi(2))
-            .sum::<f64>()
-            .sqrt()
-            .max(1e-300);
-        let slack = (ax[i] - p.b[i]) / nrm;
-        if l * nrm * slack.abs() > tol * (1.0 + l * nrm) * (1.0 + p.b[i].abs() / nrm) {
-            return Err(format!(
-                "complementarity row {i}: lambda {l:e}, slack {slack:e}"
-            ));
-        }
-        scale = scale.max(l.abs() * nrm);
-    }
-    for j in 0..n {
-        let nu = s.bound_multipliers[j];
-        let at_lo = (z[j] - p.lower[j]).abs() <= tol * (1.0 + p.lower[j].abs());
-        let at_hi = (p.upper[j] - z[j]).abs() <= tol * (1.0 + p.upper[j].abs());
-        if nu > tol * (1.0 + nu.abs()) && !at_lo {
-            return Err(format!(
-                "nu[{j}] = {nu:e} > 0 but z[{j}] = {} not at lower",
-                z[j]
-            ));
-        }
-        if nu < -tol * (1.0 + nu.abs()) && !at_hi {
-            return Err(format!(
-                "nu[{j}] = {nu:e} < 0 but z[{j}] = {} not at upper",
-                z[j]
-            ));
-        }
-        scale = scale.max(nu.abs());
-    }
-    for i in 0..p.e.nrows() {
-        let nrm = (0..n).map(|j| p.e[(i, j)].powi(2)).sum::<f64>().sqrt();
-        scale = scale.max(s.equality_multipliers[i].abs() * nrm);
-    }
-    let mut worst: f64 = 0.0;
-    for j in 0..n {
-        let g: f64 = (0..p.c.nrows()).map(|i| p.c[(i, j)] * r[i]).sum();
-        let h: f64 = (0..p.a.nrows())
-            .map(|i| p.a[(i, j)] * s.inequality_multipliers[i])
-            .sum::<f64>()
-            + (0..p.e.nrows())
-                .map(|i| p.e[(i, j)] * s.equality_multipliers[i])
-                .sum::<f64>()
-            + s.bound_multipliers[j];
-        let cn: f64 = (0..p.c.nrows())
-            .map(|i| p.c[(i, j)].powi(2))
-            .sum::<f64>()
-            .sqrt();
-        let rn: f64 = (0..r.nrows()).map(|i| r[i].powi(2)).sum::<f64>().sqrt();
-        scale = scale.max(cn * rn);
-        worst = worst.max((g - h).abs());
-    }
-    if worst > tol * scale {
-        return Err(format!("stationarity residual {worst:e} (scale {scale:e})"));
-    }
-    Ok(())
-}
-
 /// Solves p with the native backend, which must be optimal and satisfy the KKT conditions to `tol`, and with
 /// Clarabel; when Clarabel is optimal too the objectives must agree to 1e-6 relative. Returns (native,
 /// Clarabel).
@@ -284,8 +207,9 @@ pub fn kkt_residuals(p: &Problem, sol: &Solution) -> [f64; 4] {
     [stationarity, feas, sign, comp]
 }
 
-/// Every KKT residual of [`kkt_residuals`] at most `tol`.
-pub fn check_kkt(p: &Problem, sol: &Solution, tol: f64) -> Result<(), String> {
+/// Checks the KKT conditions of an optimal solution with its multipliers: every residual of
+/// [`kkt_residuals`] (relative to the data's scale) at most `tol`.
+pub fn kkt(p: &Problem, sol: &Solution, tol: f64) -> Result<(), String> {
     check_kkt_parts(p, sol, tol, true)
 }
 
@@ -293,9 +217,14 @@ pub fn check_kkt(p: &Problem, sol: &Solution, tol: f64) -> Result<(), String> {
 /// the primal violation too when `primal`.
 pub fn check_kkt_parts(p: &Problem, sol: &Solution, tol: f64, primal: bool) -> Result<(), String> {
     let r = kkt_residuals(p, sol);
-    for (what, v) in ["stationarity", "violation", "multiplier sign", "complementarity"]
-        .iter()
-        .zip(r)
+    for (what, v) in [
+        "stationarity",
+        "violation",
+        "multiplier sign",
+        "complementarity",
+    ]
+    .iter()
+    .zip(r)
     {
         if v > tol && (primal || *what != "violation") {
             return Err(format!("KKT {what} {v:e} > {tol:e}"));
@@ -306,7 +235,7 @@ pub fn check_kkt_parts(p: &Problem, sol: &Solution, tol: f64, primal: bool) -> R
 
 /// Panics naming the problem when a KKT residual exceeds 1e-8.
 pub fn assert_kkt(name: &str, p: &Problem, sol: &Solution) {
-    if let Err(m) = check_kkt(p, sol, 1e-8) {
+    if let Err(m) = kkt(p, sol, 1e-8) {
         panic!("{name}: {m}");
     }
 }

@@ -137,7 +137,8 @@ pub fn read_problem_file(path: &Path) -> ProblemFile {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let doc: serde_json::Value =
         serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let problem = Problem::from_json_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let problem =
+        Problem::from_json_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let e = &doc["expected"];
     let expected = Expected {
         status: e["status"].as_str().expect("expected.status").to_string(),
@@ -182,7 +183,12 @@ pub fn read_set(set: ProblemSet) -> Vec<ProblemFile> {
             .iter()
             .map(|p| p.file_stem().unwrap().to_string_lossy().to_string())
             .collect();
-        assert_eq!(found, listed, "{}: files differ from _index.txt", dir.display());
+        assert_eq!(
+            found,
+            listed,
+            "{}: files differ from _index.txt",
+            dir.display()
+        );
     }
     paths.iter().map(|p| read_problem_file(p)).collect()
 }
