@@ -7,6 +7,7 @@ use std::path::PathBuf;
 
 /// Which part of a problem or tableau an error refers to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Part {
     /// The objective matrix C.
     ObjectiveMatrix,
@@ -50,6 +51,7 @@ impl std::fmt::Display for Part {
 
 /// Everything that can go wrong through misuse. Never returned for a mathematical outcome.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A matrix or vector has the wrong number of rows or columns.
     #[error(
@@ -68,7 +70,7 @@ pub enum Error {
         cols: usize,
     },
     /// A NaN or an infinity where only finite numbers are allowed (bounds may be infinite, never NaN).
-    #[error("non-finite value {value} in the {part} at row {row}, column {col}")]
+    #[error("non-finite value {value:?} in the {part} at row {row}, column {col}")]
     NonFinite {
         /// The offending part.
         part: Part,
@@ -79,8 +81,8 @@ pub enum Error {
         /// The value found.
         value: f64,
     },
-    /// A lower bound above its upper bound, or a negative slack limit.
-    #[error("invalid bounds on variable {index}: lower {lower} > upper {upper}")]
+    /// A lower bound above its upper bound, or a negative slack limit (index n + j for slack j).
+    #[error("invalid bounds on variable {index}: lower {lower:?} > upper {upper:?}")]
     InvalidBounds {
         /// The variable.
         index: usize,
@@ -110,12 +112,18 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
-    /// A problem file is not valid JSON or does not have the expected keys and types.
-    #[error("malformed problem file{}: {message} (line {line}, column {column})", path_suffix(.path))]
+    /// A problem file is not valid JSON, not a JSON object, or does not have the expected keys and types.
+    #[error(
+        "malformed problem file{}: {}{message} (line {line}, column {column})",
+        path_suffix(.path),
+        key_prefix(.key)
+    )]
     Json {
         /// The file, if read from one.
         path: Option<PathBuf>,
-        /// serde's message.
+        /// The key and position inside it where the error is (`C[0][1]`, `lower[3]`), when it is inside one.
+        key: Option<String>,
+        /// serde's message, without its position (given by `line` and `column`).
         message: String,
         /// serde's line (1-based).
         line: usize,
@@ -135,6 +143,24 @@ pub enum Error {
     /// The Clarabel backend failed to set up (not a mathematical outcome).
     #[error("clarabel backend: {0}")]
     Clarabel(String),
+    /// A problem or tableau beyond the documented size limits ([`MAX_VARIABLES`](crate::MAX_VARIABLES),
+    /// [`MAX_ROWS`](crate::MAX_ROWS), [`MAX_ENTRIES`](crate::MAX_ENTRIES)), rejected before any allocation.
+    #[error("problem too large: {what} is {requested}, the limit is {limit}")]
+    TooLarge {
+        /// What is counted ("variables", "rows", "matrix entries"; "variables" include the slacks).
+        what: &'static str,
+        /// The size asked for (saturated at `usize::MAX` when the sum itself overflows).
+        requested: usize,
+        /// The limit.
+        limit: usize,
+    },
+}
+
+fn key_prefix(k: &Option<String>) -> String {
+    match k {
+        Some(k) => format!("key {k}: "),
+        None => String::new(),
+    }
 }
 
 fn path_suffix(p: &Option<PathBuf>) -> String {

@@ -1,13 +1,16 @@
 //! Problem files: JSON with keys `C`, `d`, `A`, `b`, `E`, `f` (row-major nested lists; `A`, `b`, `E`, `f`
 //! optional or `[]`), optional `lower` and `upper` (`null` entries mean unbounded) and an optional `name`.
 //! The number of variables is the number of columns of `C` (for a file with no objective rows, `C` may be
-//! `[]` when `A` or `E` has rows, and n is then taken from those). Other keys are ignored.
+//! `[]` when `A` or `E` has rows, and n is then taken from those). Other keys are ignored. The file is one
+//! JSON object (a leading byte-order mark is skipped); its sizes are checked against the limits
+//! ([`MAX_VARIABLES`](crate::MAX_VARIABLES), ...) before any matrix is allocated.
 
 use std::path::{Path, PathBuf};
 
 use faer::{Col, Mat};
 use serde::{Deserialize, Serialize};
 
+use crate::limits::{check_size, sum};
 use crate::{Error, Problem};
 
 #[derive(Deserialize, Serialize)]
@@ -107,6 +110,48 @@ fn serialize_col(c: &Col<f64>) -> Vec<f64> {
     (0..c.nrows()).map(|i| c[i]).collect()
 }
 
+/// Deserialises the file, with the key path of a type error (`C[0][1]`; `None` at the top level).
+fn read_problem_file(text: &str) -> Result<ProblemFile, (Option<String>, serde_json::Error)> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    let file: ProblemFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let key = e.path().to_string();
+        let key = (key != ".").then_some(key);
+        (key, e.into_inner())
+    })?;
+    de.end().map_err(|e| (None, e))?;
+    Ok(file)
+}
+
+/// serde's message without the " at line L column C" it appends (the error gives the position apart).
+fn bare_message(e: &serde_json::Error) -> String {
+    let full = e.to_string();
+    let suffix = format!(" at line {} column {}", e.line(), e.column());
+    match full.strip_suffix(&suffix) {
+        Some(m) => m.to_string(),
+        None => full,
+    }
+}
+
+/// The 1-based line and column of byte `offset` of `text`.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset];
+    let line = 1 + before.matches('\n').count();
+    let column = 1 + before.rfind('\n').map_or(offset, |p| offset - p - 1);
+    (line, column)
+}
+
+/// What a JSON value that is not an object is, from its first character.
+fn json_kind(body: &str) -> &'static str {
+    match body.as_bytes()[0] {
+        b'[' => "an array",
+        b'"' => "a string",
+        b't' | b'f' => "a boolean",
+        b'n' => "null",
+        b'-' | b'0'..=b'9' => "a number",
+        _ => "something that is not JSON",
+    }
+}
+
 impl Problem {
     /// Parses a problem from JSON text.
     pub fn from_json_str(text: &str) -> Result<Problem, Error> {
@@ -124,9 +169,25 @@ impl Problem {
     }
 
     fn parse(text: &str, path: Option<PathBuf>) -> Result<Problem, Error> {
-        let file: ProblemFile = serde_json::from_str(text).map_err(|e| Error::Json {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let body = text.trim_start();
+        if !body.is_empty() && !body.starts_with('{') {
+            let (line, column) = line_column(text, text.len() - body.len());
+            return Err(Error::Json {
+                path,
+                key: None,
+                message: format!(
+                    "a problem file is one JSON object {{\"C\": ..., \"d\": ...}}, found {}",
+                    json_kind(body)
+                ),
+                line,
+                column,
+            });
+        }
+        let file = read_problem_file(text).map_err(|(key, e)| Error::Json {
             path: path.clone(),
-            message: e.to_string(),
+            key,
+            message: bare_message(&e),
             line: e.line(),
             column: e.column(),
         })?;
@@ -138,6 +199,7 @@ impl Problem {
             .map(|r| r.len())
             .or_else(|| file.lower.as_ref().map(|l| l.len()))
             .unwrap_or(0);
+        check_size(n, sum(&[file.c.len(), file.a.len(), file.e.len()]))?;
         let c = to_mat(&file.c, n, "C", &path)?;
         let d = to_col(&file.d, c.nrows(), "d", "C", &path)?;
         let a = to_mat(&file.a, n, "A", &path)?;

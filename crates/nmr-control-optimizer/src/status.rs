@@ -3,7 +3,13 @@
 /// What the solver found. Upstream's codes (NMR_OK, NMR_EQ_CONTRADICTION, NMR_INEQ_CONTRADICTION,
 /// NMR_BOTH_CONTRADICTION) keep their meaning; upstream's NMR_MALFORMED is an [`Error`](crate::Error) here and
 /// NMR_EMPTY does not exist (a problem with no objective rows is solved for its minimum-norm feasible point).
+///
+/// A status of [`Status::Optimal`] is a promise checked before it is returned: x and the objective are
+/// finite and every row and bound holds to [`Settings::feasibility_tolerance`](crate::Settings) (see
+/// [`Solver`](crate::Solver)). An answer that fails the check is re-solved on the equilibrated problem and,
+/// failing again, reported as [`Status::NumericalFailure`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum Status {
     /// All constraints hold and x is optimal.
     Optimal,
@@ -16,6 +22,11 @@ pub enum Status {
     ContradictoryBoth,
     /// The iteration limit was reached before optimality was proven. x is the last iterate.
     IterationLimit,
+    /// The answer could not be computed in double precision: the optimum or its objective is not a double
+    /// (beyond about 1.8e308), or the data's scales defeat the solver even after equilibration, so the
+    /// answer failed the final check (a row violated, x or the objective not finite). x is zero; not a
+    /// command.
+    NumericalFailure,
 }
 
 impl Status {
@@ -34,7 +45,7 @@ impl Status {
         )
     }
 
-    /// Upstream's status string ("OK", "EQ_CONTRADICTION", ...), plus "ITERATION_LIMIT".
+    /// Upstream's status string ("OK", "EQ_CONTRADICTION", ...), plus "ITERATION_LIMIT" and "NUMERICAL_FAILURE".
     pub fn cisst_name(self) -> &'static str {
         match self {
             Status::Optimal => "OK",
@@ -42,6 +53,7 @@ impl Status {
             Status::ContradictoryInequalities => "INEQ_CONTRADICTION",
             Status::ContradictoryBoth => "BOTH_CONTRADICTION",
             Status::IterationLimit => "ITERATION_LIMIT",
+            Status::NumericalFailure => "NUMERICAL_FAILURE",
         }
     }
 }
@@ -54,6 +66,7 @@ impl std::fmt::Display for Status {
             Status::ContradictoryInequalities => "contradictory inequalities",
             Status::ContradictoryBoth => "contradictory equalities and inequalities",
             Status::IterationLimit => "iteration limit",
+            Status::NumericalFailure => "numerical failure",
         })
     }
 }
