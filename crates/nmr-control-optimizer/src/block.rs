@@ -47,13 +47,13 @@ impl BlockSize {
         BlockSize::new(0, 0, rows)
     }
 
-    /// Component-wise sum.
+    /// Component-wise sum, saturating at `usize::MAX` (which the tableau then refuses as too large).
     pub const fn plus(self, o: BlockSize) -> Self {
         BlockSize {
-            objective_rows: self.objective_rows + o.objective_rows,
-            inequality_rows: self.inequality_rows + o.inequality_rows,
-            equality_rows: self.equality_rows + o.equality_rows,
-            slacks: self.slacks + o.slacks,
+            objective_rows: self.objective_rows.saturating_add(o.objective_rows),
+            inequality_rows: self.inequality_rows.saturating_add(o.inequality_rows),
+            equality_rows: self.equality_rows.saturating_add(o.equality_rows),
+            slacks: self.slacks.saturating_add(o.slacks),
         }
     }
 }

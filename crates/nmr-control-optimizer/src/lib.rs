@@ -17,8 +17,38 @@
 //! - [`Solution`], [`Status`], [`Constraint`]: the outcome, multipliers, active set and the Farkas certificate
 //!   of a contradiction.
 //! - [`Settings`], [`BackendKind`]: tolerances, iteration limit, warm start, backend.
-//! - [`Error`]: misuse (shapes, NaN, malformed files). A mathematical outcome is never an error.
+//! - [`Error`]: misuse (shapes, NaN, malformed files, sizes beyond the limits). A mathematical outcome is
+//!   never an error.
+//!
+//! # Which solve to call
+//!
+//! - **Reusable (the control loop):** one [`Solver`] kept from solve to solve, called with a [`ProblemRef`]
+//!   and one reused [`Solution`] ([`Solver::solve`]), or one [`ControlOptimizer`], which owns a `Solver`
+//!   ([`ControlOptimizer::solve`]). After the first solve at a size nothing is allocated, and each solve
+//!   warm-starts from the previous active set.
+//! - **Cold (one-off):** [`Problem::solve`] and [`Problem::solve_with`] build a new `Solver` and `Solution`
+//!   every call (allocating, never warm). Use them for tests, files and offline analysis, not in a loop.
+//!
+//! # What `Optimal` promises
+//!
+//! A [`Status::Optimal`] answer has been checked before it is returned: x and the objective are finite and
+//! every row and bound holds to [`Settings::feasibility_tolerance`]. Rows whose scale the solvers cannot take
+//! (entries beyond about 1e60 or below 1e-60, subnormals) are equilibrated exactly by powers of two when the
+//! first answer fails; an answer that cannot be had in double precision is [`Status::NumericalFailure`].
+//!
+//! # Size limits
+//!
+//! A problem or tableau may have at most [`MAX_VARIABLES`] variables (slacks included), [`MAX_ROWS`] rows and
+//! [`MAX_ENTRIES`] matrix entries; beyond them [`Error::TooLarge`] is returned before anything is allocated.
+//!
+//! # Counting
+//!
+//! `num_vars` is the number of motion variables x of a tableau ([`ControlOptimizer::num_vars`], the
+//! columns of [`Rows::x`]) and, for a [`Problem`], every column (a problem has no slacks). `objective_rows`
+//! never counts the slack-cost rows the tableau adds ([`BlockSize::objective_rows`],
+//! [`ControlOptimizer::objective_rows`]).
 
+pub mod audit;
 mod backend;
 mod block;
 mod columns;

@@ -32,7 +32,8 @@ pub struct ProblemRef<'a> {
 }
 
 impl<'a> ProblemRef<'a> {
-    /// Number of variables n.
+    /// Number of variables n: every column of C (a problem has no slacks; a tableau's slacks are ordinary
+    /// variables in [`ControlOptimizer::to_problem`](crate::ControlOptimizer::to_problem)).
     pub fn num_vars(&self) -> usize {
         self.c.ncols()
     }
@@ -264,7 +265,7 @@ impl Problem {
         self
     }
 
-    /// Number of variables n (the columns of C).
+    /// Number of variables n: every column of C (see [`ProblemRef::num_vars`]).
     pub fn num_vars(&self) -> usize {
         self.c.ncols()
     }
@@ -283,12 +284,15 @@ impl Problem {
         }
     }
 
-    /// Solves the problem once with default settings.
+    /// Solves the problem once with default settings. Cold: a new [`Solver`] (and its workspaces) each call,
+    /// no warm start. To solve again and again (a control loop, a benchmark), keep a [`Solver`] and call
+    /// [`Solver::solve`] with [`Problem::as_ref`] and one reused [`Solution`]: it allocates nothing after the
+    /// first solve at a size and warm-starts.
     pub fn solve(&self) -> Result<Solution, Error> {
         self.solve_with(&Settings::default())
     }
 
-    /// Solves the problem once with the given settings.
+    /// Solves the problem once with the given settings (cold, as [`solve`](Self::solve)).
     pub fn solve_with(&self, settings: &Settings) -> Result<Solution, Error> {
         let mut solver = Solver::new(settings.clone())?;
         let mut solution = Solution::default();

@@ -2,6 +2,7 @@
 
 use faer::{Col, ColRef, Mat, MatRef};
 
+use crate::limits::{check_size, sum};
 use crate::{Block, BlockSize, Error, Part, Problem, ProblemRef, Rows, Settings, Solution, Solver};
 
 /// The per-cycle tableau of cisst's `nmrConstraintOptimizer`, made safe.
@@ -24,7 +25,16 @@ use crate::{Block, BlockSize, Error, Part, Problem, ProblemRef, Rows, Settings, 
 /// E   [ fixture rows | their slack cols ]  f     rows 0 .. m_E
 /// ```
 ///
-/// Slack limits are bounds on z, not rows. The protocol, each cycle:
+/// Slack limits are bounds on z, not rows. Counts follow [`BlockSize`]: [`num_vars`](Self::num_vars) is n
+/// (x only; z has [`num_columns`](Self::num_columns) = n + S entries) and
+/// [`objective_rows`](Self::objective_rows) is m_C (the fixtures' rows; C has m_C + S rows).
+///
+/// Sizes are counted in saturating arithmetic and checked against the limits
+/// ([`MAX_VARIABLES`](crate::MAX_VARIABLES), ...) before anything is allocated: a fixture that asks for
+/// `usize::MAX` rows gets [`Error::TooLarge`] from [`try_allocate`](Self::try_allocate), or from
+/// [`block`](Self::block) and [`solve`](Self::solve) after [`allocate`](Self::allocate).
+///
+/// The protocol, each cycle:
 /// [`reset_indices`](Self::reset_indices), [`reserve_space`](Self::reserve_space) per fixture,
 /// [`allocate`](Self::allocate) (reuses storage when the sizes are unchanged, and clears every entry),
 /// [`reset_indices`](Self::reset_indices), [`block`](Self::block) per fixture in the same order, then
@@ -70,6 +80,8 @@ pub struct ControlOptimizer {
     slack_index: usize,
     // Allocated sizes.
     allocated: BlockSize,
+    // The size the last allocation refused (beyond the limits), reported by block and solve.
+    refused: Option<(&'static str, usize, usize)>,
     c: Mat<f64>,
     d: Col<f64>,
     a: Mat<f64>,
@@ -99,6 +111,7 @@ impl ControlOptimizer {
             equality_index: 0,
             slack_index: 0,
             allocated: BlockSize::default(),
+            refused: None,
             c: Mat::zeros(0, num_vars),
             d: Col::zeros(0),
             a: Mat::zeros(0, num_vars),
@@ -124,28 +137,72 @@ impl ControlOptimizer {
         self.slack_index = 0;
     }
 
-    /// Counting pass: reserves one fixture's rows and slacks.
+    /// Counting pass: reserves one fixture's rows and slacks (saturating: an absurd size is refused by the
+    /// allocation, never wrapped).
     pub fn reserve_space(&mut self, size: BlockSize) {
-        self.objective_index += size.objective_rows;
-        self.inequality_index += size.inequality_rows;
-        self.equality_index += size.equality_rows;
-        self.slack_index += size.slacks;
+        self.objective_index = self.objective_index.saturating_add(size.objective_rows);
+        self.inequality_index = self.inequality_index.saturating_add(size.inequality_rows);
+        self.equality_index = self.equality_index.saturating_add(size.equality_rows);
+        self.slack_index = self.slack_index.saturating_add(size.slacks);
     }
 
-    /// Sizes the tableau from the counting pass and clears every entry. Storage is reused when the sizes are
-    /// unchanged (no heap allocation).
-    pub fn allocate(&mut self) {
-        let size = BlockSize {
+    /// The sizes counted since the last [`reset_indices`](Self::reset_indices).
+    fn counted(&self) -> BlockSize {
+        BlockSize {
             objective_rows: self.objective_index,
             inequality_rows: self.inequality_index,
             equality_rows: self.equality_index,
             slacks: self.slack_index,
-        };
-        self.allocate_sizes(size);
+        }
     }
 
-    /// Sizes the tableau explicitly (upstream's `Allocate(CRows, CCols, ...)`) and clears every entry.
+    /// Sizes the tableau from the counting pass and clears every entry. Storage is reused when the sizes are
+    /// unchanged (no heap allocation). A size beyond the limits allocates nothing: the tableau is left empty
+    /// and [`block`](Self::block) and [`solve`](Self::solve) return the [`Error::TooLarge`] (use
+    /// [`try_allocate`](Self::try_allocate) to get it here).
+    pub fn allocate(&mut self) {
+        let _ = self.try_allocate();
+    }
+
+    /// [`allocate`](Self::allocate), returning the error of a size beyond the limits.
+    pub fn try_allocate(&mut self) -> Result<(), Error> {
+        self.try_allocate_sizes(self.counted())
+    }
+
+    /// Sizes the tableau explicitly (upstream's `Allocate(CRows, CCols, ...)`) and clears every entry (a size
+    /// beyond the limits: as [`allocate`](Self::allocate)).
     pub fn allocate_sizes(&mut self, size: BlockSize) {
+        let _ = self.try_allocate_sizes(size);
+    }
+
+    /// [`allocate_sizes`](Self::allocate_sizes), returning the error of a size beyond the limits.
+    pub fn try_allocate_sizes(&mut self, size: BlockSize) -> Result<(), Error> {
+        let cols = self.num_vars.saturating_add(size.slacks);
+        let rows = sum(&[
+            size.objective_rows,
+            size.slacks,
+            size.inequality_rows,
+            size.equality_rows,
+        ]);
+        if let Err(e) = check_size(cols, rows) {
+            if let Error::TooLarge {
+                what,
+                requested,
+                limit,
+            } = e
+            {
+                self.refused = Some((what, requested, limit));
+            }
+            self.resize(BlockSize::default());
+            return Err(e);
+        }
+        self.refused = None;
+        self.resize(size);
+        Ok(())
+    }
+
+    /// Resizes every part to a size within the limits and clears it.
+    fn resize(&mut self, size: BlockSize) {
         let cols = self.num_vars + size.slacks;
         let crows = size.objective_rows + size.slacks;
         resize_mat(&mut self.c, crows, cols);
@@ -161,14 +218,30 @@ impl ControlOptimizer {
         self.allocated = size;
     }
 
+    /// The error of the last allocation, if it was refused.
+    fn refused_error(&self) -> Result<(), Error> {
+        match self.refused {
+            Some((what, requested, limit)) => Err(Error::TooLarge {
+                what,
+                requested,
+                limit,
+            }),
+            None => Ok(()),
+        }
+    }
+
     /// Filling pass: hands out the next fixture's views (all entries zero) and advances the indices. `size`
     /// must be what the fixture reserved; asking beyond the allocated tableau is an error.
     pub fn block(&mut self, size: BlockSize) -> Result<Block<'_>, Error> {
+        self.refused_error()?;
         let al = self.allocated;
-        if self.objective_index + size.objective_rows > al.objective_rows
-            || self.inequality_index + size.inequality_rows > al.inequality_rows
-            || self.equality_index + size.equality_rows > al.equality_rows
-            || self.slack_index + size.slacks > al.slacks
+        let beyond = |index: usize, len: usize, allocated: usize| {
+            index.checked_add(len).is_none_or(|end| end > allocated)
+        };
+        if beyond(self.objective_index, size.objective_rows, al.objective_rows)
+            || beyond(self.inequality_index, size.inequality_rows, al.inequality_rows)
+            || beyond(self.equality_index, size.equality_rows, al.equality_rows)
+            || beyond(self.slack_index, size.slacks, al.slacks)
         {
             return Err(Error::Protocol(
                 "block requested beyond the allocated tableau",
@@ -197,6 +270,7 @@ impl ControlOptimizer {
 
     /// Writes the slack-cost rows and the slack bounds into the tableau. Allocation-free.
     fn finish(&mut self) -> Result<(), Error> {
+        self.refused_error()?;
         let n = self.num_vars;
         let m = self.allocated.objective_rows;
         for j in 0..self.allocated.slacks {
@@ -209,7 +283,15 @@ impl ControlOptimizer {
                     value: cost,
                 });
             }
-            if limit.is_nan() || limit < 0.0 {
+            if limit.is_nan() {
+                return Err(Error::NonFinite {
+                    part: Part::SlackLimits,
+                    row: j,
+                    col: 0,
+                    value: limit,
+                });
+            }
+            if limit < 0.0 {
                 return Err(Error::InvalidBounds {
                     index: n + j,
                     lower: 0.0,
@@ -275,12 +357,17 @@ impl ControlOptimizer {
     /// replaces it.
     pub fn load_problem(&mut self, problem: &Problem) -> Result<(), Error> {
         problem.as_ref().validate()?;
-        self.num_vars = problem.num_vars();
-        self.allocate_sizes(BlockSize::new(
+        let num_vars = problem.num_vars();
+        check_size(
+            num_vars,
+            sum(&[problem.c.nrows(), problem.a.nrows(), problem.e.nrows()]),
+        )?;
+        self.num_vars = num_vars;
+        self.try_allocate_sizes(BlockSize::new(
             problem.c.nrows(),
             problem.a.nrows(),
             problem.e.nrows(),
-        ));
+        ))?;
         self.c.copy_from(&problem.c);
         self.d.copy_from(&problem.d);
         self.a.copy_from(&problem.a);
@@ -294,9 +381,13 @@ impl ControlOptimizer {
         Ok(())
     }
 
-    /// Number of motion variables n.
+    /// Number of motion variables n (x only, as [`Rows::x`] has n columns).
     pub fn num_vars(&self) -> usize {
         self.num_vars
+    }
+    /// Number of columns of z = [x; s]: n plus the slacks allocated.
+    pub fn num_columns(&self) -> usize {
+        self.num_vars + self.allocated.slacks
     }
     /// Slacks allocated (upstream's `GetSlacks`, always initialised here).
     pub fn num_slacks(&self) -> usize {
@@ -306,9 +397,11 @@ impl ControlOptimizer {
     pub fn slack_index(&self) -> usize {
         self.slack_index
     }
-    /// Rows of C, slack-cost rows included (upstream's `GetObjectiveRows`).
+    /// Objective rows allocated for the fixtures, as in [`BlockSize::objective_rows`] (upstream's
+    /// `GetObjectiveRows`); C also has one slack-cost row per slack below them
+    /// (`objective_matrix().nrows()` is `objective_rows() + num_slacks()`).
     pub fn objective_rows(&self) -> usize {
-        self.c.nrows()
+        self.allocated.objective_rows
     }
     /// Running objective-row index.
     pub fn objective_index(&self) -> usize {

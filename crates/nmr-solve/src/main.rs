@@ -4,7 +4,7 @@
 //! object as the last line of stdout:
 //!
 //! ```text
-//! {"status": "optimal" | "infeasible" | "iteration_limit" | "error",
+//! {"status": "optimal" | "infeasible" | "iteration_limit" | "numerical_failure" | "error",
 //!  "detail": the solver's status name ("OK", "EQ_CONTRADICTION", ...) or the error message,
 //!  "x": [...], "objective": ||C x - d||^2, "iterations": active-set changes,
 //!  "conflicting_rows": ["A3", "E0", "lower2", "upper5", ...],
@@ -14,12 +14,15 @@
 //! `conflicting_rows` names the constraints of the Farkas certificate of a contradiction: `A<i>` is row i of
 //! A z >= b, `E<i>` row i of E z = f, `lower<j>` / `upper<j>` a bound on z_j. Status "infeasible" covers every
 //! kind of contradiction (equalities, inequalities, both); with contradictory equalities only, x is the
-//! least-squares compromise.
+//! least-squares compromise. "numerical_failure": the answer cannot be computed in double precision (an
+//! optimum or objective beyond the range of doubles, or an answer that failed the solver's final check); x
+//! is zero.
 //!
 //! `--repeat N` sets up once, then solves N times cold (warm start forgotten before each solve) and N times
 //! warm (re-solving with the warm start on), and reports the median over batches of microseconds per solve.
 //!
-//! Exit code: 0 solved (optimal or iteration limit), 1 infeasible, 2 bad input or solver error.
+//! Exit code: 0 solved (optimal or iteration limit), 1 infeasible, 2 bad input, solver error or numerical
+//! failure.
 
 use std::process::ExitCode;
 use std::time::Instant;
@@ -144,7 +147,8 @@ fn main() -> ExitCode {
     let status = match sol.status {
         Status::Optimal => "optimal",
         Status::IterationLimit => "iteration_limit",
-        _ => "infeasible",
+        s if s.is_infeasible() => "infeasible",
+        _ => "numerical_failure",
     };
     let x: Vec<f64> = (0..sol.x.nrows()).map(|i| sol.x[i]).collect();
     let mut out = json!({
@@ -160,9 +164,9 @@ fn main() -> ExitCode {
         m.insert("us_per_solve_warm".into(), json!(w));
     }
     println!("{out}");
-    if sol.status.is_infeasible() {
-        ExitCode::from(1)
-    } else {
-        ExitCode::SUCCESS
+    match sol.status {
+        Status::Optimal | Status::IterationLimit => ExitCode::SUCCESS,
+        s if s.is_infeasible() => ExitCode::from(1),
+        _ => ExitCode::from(2),
     }
 }
