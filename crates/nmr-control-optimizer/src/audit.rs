@@ -7,7 +7,9 @@
 //!   the solver's own test with room for its 1-norm and rounding; the second the rounding of a_i x at the
 //!   size of x), every bound to 1e-7 (1 + |bound|).
 //!
-//! The fuzz targets and the fuzz regression test call [`audit`] on every problem they solve.
+//! The fuzz targets (`fuzz/` at the workspace root, docs/fuzzing.md) and the fuzz regression test call
+//! [`check_problem_text`] and [`check_problem_bytes`], which solve with both backends and [`audit`] every
+//! answer.
 
 use faer::{ColRef, MatRef};
 
@@ -151,4 +153,100 @@ fn objective_scale(p: ProblemRef<'_>, z: ColRef<'_, f64>) -> f64 {
             (t + p.d[i].abs()).powi(2)
         })
         .sum()
+}
+
+/// The fuzz invariant on problem-file text: parsing never panics, and a parsed problem solved by each
+/// backend either is an error (misuse, sizes) or passes [`audit`]. `Err` names the backend and the
+/// failure.
+pub fn check_problem_text(text: &str) -> Result<(), String> {
+    match crate::Problem::from_json_str(text) {
+        Ok(p) => check_problem(&p),
+        Err(_) => Ok(()),
+    }
+}
+
+/// The fuzz invariant on a problem built from bytes ([`problem_from_bytes`]), solved by both backends.
+pub fn check_problem_bytes(data: &[u8]) -> Result<(), String> {
+    match problem_from_bytes(data) {
+        Some(p) => check_problem(&p),
+        None => Ok(()),
+    }
+}
+
+/// Solves `p` with each backend through a [`Solver`](crate::Solver) and audits every answer.
+pub fn check_problem(p: &crate::Problem) -> Result<(), String> {
+    for backend in [crate::BackendKind::ActiveSet, crate::BackendKind::Clarabel] {
+        let settings = crate::Settings {
+            backend,
+            ..crate::Settings::default()
+        };
+        let mut solver = crate::Solver::new(settings).map_err(|e| e.to_string())?;
+        let mut solution = Solution::default();
+        if solver.solve(p.as_ref(), &mut solution).is_err() {
+            continue;
+        }
+        audit(p.as_ref(), &solution)
+            .map_err(|e| format!("{backend:?}: {:?}: {e}", solution.status))?;
+    }
+    Ok(())
+}
+
+/// The values a byte stands for: ordinary numbers most of the time, the extremes of the doubles sometimes.
+const VALUES: [f64; 16] = [
+    0.0, 1.0, -1.0, 0.5, -2.0, 3.0, 1e-3, -1e3, 1e6, -1e-6, 1e155, -1e-200, 1e-310, 1e300, -1e308,
+    1e-160,
+];
+
+/// A small problem (1 to 4 variables, up to 4 rows of C, A and E each, bounds) from bytes: a header of
+/// sizes, then each entry a byte, an ordinary value in [-4, 4] for bytes below 0xF0 and one of [`VALUES`]
+/// above. None when the bytes run out.
+pub fn problem_from_bytes(data: &[u8]) -> Option<crate::Problem> {
+    use faer::{Col, Mat};
+    let mut it = data.iter().copied();
+    let head = it.next()?;
+    let n = 1 + (head & 3) as usize;
+    let mc = ((head >> 2) & 3) as usize + 1;
+    let ma = ((head >> 4) & 3) as usize;
+    let me = ((head >> 6) & 1) as usize;
+    let bounded = head >> 7 == 1;
+    let mut value = || -> Option<f64> {
+        let b = it.next()?;
+        Some(if b >= 0xF0 {
+            VALUES[(b - 0xF0) as usize]
+        } else {
+            (b as f64 - 120.0) / 30.0
+        })
+    };
+    let mut mat = |r: usize, c: usize| -> Option<Mat<f64>> {
+        let mut m = Mat::zeros(r, c);
+        for i in 0..r {
+            for j in 0..c {
+                m[(i, j)] = value()?;
+            }
+        }
+        Some(m)
+    };
+    let c = mat(mc, n)?;
+    let d = mat(mc, 1)?;
+    let a = mat(ma, n)?;
+    let b = mat(ma, 1)?;
+    let e = mat(me, n)?;
+    let f = mat(me, 1)?;
+    let (lower, upper) = if bounded {
+        let l = mat(n, 1)?;
+        let u = mat(n, 1)?;
+        (
+            Col::from_fn(n, |j| l[(j, 0)].min(u[(j, 0)])),
+            Col::from_fn(n, |j| l[(j, 0)].max(u[(j, 0)])),
+        )
+    } else {
+        (Col::full(n, f64::NEG_INFINITY), Col::full(n, f64::INFINITY))
+    };
+    let col = |m: Mat<f64>| Col::from_fn(m.nrows(), |i| m[(i, 0)]);
+    Some(
+        crate::Problem::new(c, col(d))
+            .with_inequalities(a, col(b))
+            .with_equalities(e, col(f))
+            .with_bounds(lower, upper),
+    )
 }

@@ -33,11 +33,7 @@ pub(crate) fn check_size(vars: usize, rows: usize) -> Result<(), Error> {
     };
     too_large("variables", vars, MAX_VARIABLES)?;
     too_large("rows", rows, MAX_ROWS)?;
-    too_large(
-        "matrix entries",
-        rows.saturating_mul(vars),
-        MAX_ENTRIES,
-    )
+    too_large("matrix entries", rows.saturating_mul(vars), MAX_ENTRIES)
 }
 
 /// Sums of sizes that saturate at `usize::MAX` instead of wrapping (a saturated sum is always beyond the

@@ -239,7 +239,11 @@ impl ControlOptimizer {
             index.checked_add(len).is_none_or(|end| end > allocated)
         };
         if beyond(self.objective_index, size.objective_rows, al.objective_rows)
-            || beyond(self.inequality_index, size.inequality_rows, al.inequality_rows)
+            || beyond(
+                self.inequality_index,
+                size.inequality_rows,
+                al.inequality_rows,
+            )
             || beyond(self.equality_index, size.equality_rows, al.equality_rows)
             || beyond(self.slack_index, size.slacks, al.slacks)
         {

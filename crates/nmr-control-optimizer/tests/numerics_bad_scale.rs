@@ -56,7 +56,9 @@ fn r01_row_scaled_by_1e155_is_held() {
         // The multiplier is the original row's: C^T (C x - d) = a^T lambda gives lambda = 0.5 / k... times 2
         // with this crate's 1/2-less convention is checked as a stationarity residual instead.
         let lam = s.inequality_multipliers[0];
-        let stat = (s.x[0] - lam * 1e155).abs().max((s.x[1] - lam * 1e155).abs());
+        let stat = (s.x[0] - lam * 1e155)
+            .abs()
+            .max((s.x[1] - lam * 1e155).abs());
         assert!(stat < 1e-8, "stationarity residual {stat}, lambda {lam}");
     }
 }
@@ -99,7 +101,11 @@ fn r03_c_scaled_by_1e155() {
         let s = solve(&p, backend);
         assert_eq!(s.status, Status::Optimal, "{backend:?}");
         assert_x(&s, &[1.0, 0.0], 1e-12, "r03");
-        assert!(s.objective.is_finite() && s.objective.abs() < 1e290, "{}", s.objective);
+        assert!(
+            s.objective.is_finite() && s.objective.abs() < 1e290,
+            "{}",
+            s.objective
+        );
     }
 }
 
@@ -127,7 +133,11 @@ fn r05_tiny_c_with_an_active_row() {
         assert_eq!(s.status, Status::Optimal, "{backend:?}");
         assert_x(&s, &[0.0, 1.0, 2.0], 1e-9, "r05");
         // The objective 3 t^2 = 3e-320 is a subnormal double, as it should be.
-        assert!(s.objective.is_finite() && s.objective <= 4e-320, "{}", s.objective);
+        assert!(
+            s.objective.is_finite() && s.objective <= 4e-320,
+            "{}",
+            s.objective
+        );
     }
 }
 
@@ -160,7 +170,10 @@ fn r07_optimum_beyond_the_doubles_is_a_numerical_failure() {
 #[test]
 fn non_finite_answer_is_never_optimal() {
     // C with huge and tiny entries in one row overflow the factor; the answer must be finite and checked.
-    let p = Problem::new(mat(&[&[1e300, 1e-300], &[1e300, 1.0]]), col(&[1e300, 1e300]));
+    let p = Problem::new(
+        mat(&[&[1e300, 1e-300], &[1e300, 1.0]]),
+        col(&[1e300, 1e300]),
+    );
     let s = solve(&p, BackendKind::ActiveSet);
     if s.status == Status::Optimal {
         assert!(s.objective.is_finite());

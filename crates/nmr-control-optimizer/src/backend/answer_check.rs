@@ -1,8 +1,12 @@
 //! The check behind every [`Status::Optimal`]: x and the objective finite, every row and bound held.
 //!
+//! The backends test feasibility against each row's 2-norm; that test is sound as long as no norm
+//! overflows. So the check always tests x and the objective for finiteness, scans A, b, E, f and x for an
+//! entry beyond `SAFE_MAX` (about 1e60; one comparison per entry), and only then evaluates the rows:
+//!
 //! A backend's answer is only as good as its arithmetic: a row whose norm overflows can be judged satisfied
-//! when it is not, a factor that overflows leaves NaN in x. So before a solve returns `Optimal`, every row is
-//! evaluated at z once more (O(rows n), without squares, so nothing overflows that the answer itself does not):
+//! when it is not, a factor that overflows leaves NaN in x. The rows are evaluated at z once more
+//! (O(rows n), without squares, so nothing overflows that the answer itself does not):
 //!
 //! ```text
 //! inequality:  b_i - a_i z   <= tol (||a_i||_1 + |b_i|) + (n + 2) eps (sum_j |a_ij z_j| + |b_i|)
@@ -16,36 +20,69 @@
 
 use faer::{ColRef, MatRef};
 
+use super::conditioning::SAFE_MAX;
 use crate::{ProblemRef, Solution};
 
-/// Scratch of the check, one entry per row of the larger of A and E (grown, never shrunk).
+/// Scratch of the check: one residual per row of the larger of A and E (grown, never shrunk).
 #[derive(Debug, Default)]
 pub(crate) struct AnswerCheck {
     residual: Vec<f64>,
-    norm: Vec<f64>,
-    magnitude: Vec<f64>,
 }
 
 impl AnswerCheck {
-    /// Whether `sol` (x, objective) keeps the promise of `Optimal` on `p`.
-    pub(crate) fn holds(&mut self, p: &ProblemRef<'_>, sol: &Solution, tol: f64) -> bool {
+    /// Whether `sol` (x, objective) keeps the promise of `Optimal` on `p`. `first`: the answer of the solve
+    /// on p as given, which is not trusted when C or d has an entry beyond the safe range (the factor of C
+    /// then loses the small columns' information and the objective, even where the rows hold), so that the
+    /// problem is re-solved equilibrated.
+    pub(crate) fn holds(
+        &mut self,
+        p: &ProblemRef<'_>,
+        sol: &Solution,
+        tol: f64,
+        first: bool,
+    ) -> bool {
         let z = sol.x.as_ref();
         if !sol.objective.is_finite() || z.nrows() != p.num_vars() {
             return false;
         }
-        if !(0..z.nrows()).all(|j| z[j].is_finite()) {
+        if !crate::columns::first_non_finite(z).is_none() {
             return false;
         }
-        for j in 0..z.nrows() {
-            let (lo, hi, v) = (p.lower[j], p.upper[j], z[j]);
-            if lo - v > tol * (1.0 + lo.abs()) || v - hi > tol * (1.0 + hi.abs()) {
-                return false;
-            }
+        // With every entry in the safe range no row norm of the backend's tests overflows, so its proof of
+        // feasibility stands; the rows are evaluated again only when some entry is beyond it.
+        if first && max_abs(p.c).max(max_abs(col_as_mat(p.d))) > SAFE_MAX {
+            return false;
+        }
+        if within(p, z, SAFE_MAX) {
+            return true;
+        }
+        let bound_ok = |lo: f64, hi: f64, v: f64| {
+            // (Written so that a NaN fails.)
+            v.is_finite() && v - lo >= -tol * (1.0 + lo.abs()) && hi - v >= -tol * (1.0 + hi.abs())
+        };
+        let slices = (
+            z.try_as_col_major(),
+            p.lower.try_as_col_major(),
+            p.upper.try_as_col_major(),
+        );
+        let bounds_hold = match slices {
+            (Some(zs), Some(lo), Some(hi)) => zs
+                .as_slice()
+                .iter()
+                .zip(lo.as_slice().iter().zip(hi.as_slice()))
+                .all(|(&v, (&l, &h))| bound_ok(l, h, v)),
+            _ => (0..z.nrows()).all(|j| bound_ok(p.lower[j], p.upper[j], z[j])),
+        };
+        if !bounds_hold {
+            return false;
         }
         self.rows_hold(p.a, p.b, z, tol, false) && self.rows_hold(p.e, p.f, z, tol, true)
     }
 
-    /// Whether every row of m z >= rhs (`equality`: m z = rhs) holds to the tolerance above.
+    /// Whether every row of m z >= rhs (`equality`: m z = rhs) holds to the tolerance above. The residuals
+    /// come from one pass of column updates; only a row that is not met exactly (an active row's rounding,
+    /// a violation) is weighed against its tolerance, and only a row that fails the cheap part of it,
+    /// tol |b_i|, against its entries.
     fn rows_hold(
         &mut self,
         m: MatRef<'_, f64>,
@@ -60,55 +97,158 @@ impl AnswerCheck {
         }
         if self.residual.len() < rows {
             self.residual.resize(rows, 0.0);
-            self.norm.resize(rows, 0.0);
-            self.magnitude.resize(rows, 0.0);
         }
-        let (res, norm, mag) = (
-            &mut self.residual[..rows],
-            &mut self.norm[..rows],
-            &mut self.magnitude[..rows],
-        );
-        res.fill(0.0);
-        norm.fill(0.0);
-        mag.fill(0.0);
-        for j in 0..m.ncols() {
-            let zj = z[j];
-            let col = m.col(j);
-            match col.try_as_col_major() {
-                Some(c) => {
-                    for (i, &a) in c.as_slice().iter().enumerate() {
-                        let t = a * zj;
-                        res[i] += t;
-                        norm[i] += a.abs();
-                        mag[i] += t.abs();
-                    }
+        let res = &mut self.residual[..rows];
+        match rhs.try_as_col_major() {
+            Some(b) => {
+                for (r, &bi) in res.iter_mut().zip(b.as_slice()) {
+                    *r = -bi;
                 }
-                None => {
-                    for i in 0..rows {
-                        let a = col[i];
-                        let t = a * zj;
-                        res[i] += t;
-                        norm[i] += a.abs();
-                        mag[i] += t.abs();
-                    }
+            }
+            None => {
+                for (i, r) in res.iter_mut().enumerate() {
+                    *r = -rhs[i];
                 }
             }
         }
+        residuals(m, z, res);
         let rounding = (m.ncols() as f64 + 2.0) * f64::EPSILON;
-        for i in 0..rows {
-            let b = rhs[i];
-            let shortfall = b - res[i];
-            let violation = if equality {
-                shortfall.abs()
-            } else {
-                shortfall
-            };
-            let allowed = tol * (norm[i] + b.abs()) + rounding * (mag[i] + b.abs());
+        for (i, &r) in res.iter().enumerate() {
+            let met = if equality { r == 0.0 } else { r >= 0.0 };
+            if met {
+                continue;
+            }
+            let b = rhs[i].abs();
             // (Written so that a NaN fails.)
-            if !(violation <= allowed) {
+            if r.abs() <= (tol + rounding) * b {
+                continue;
+            }
+            let (mut norm, mut mag) = (0.0, 0.0);
+            for j in 0..m.ncols() {
+                let a = m[(i, j)];
+                norm += a.abs();
+                mag += (a * z[j]).abs();
+            }
+            let allowed = tol * (norm + b) + rounding * (mag + b);
+            if !(r.abs() <= allowed) {
                 return false;
             }
         }
         true
     }
+}
+
+/// res += m z (the full check's pass over every entry; only for problems with entries beyond the safe
+/// range).
+fn residuals(m: MatRef<'_, f64>, z: ColRef<'_, f64>, res: &mut [f64]) {
+    for j in 0..m.ncols() {
+        let zj = z[j];
+        let col = m.col(j);
+        match col.try_as_col_major() {
+            Some(c) => {
+                for (r, &a) in res.iter_mut().zip(c.as_slice()) {
+                    *r += a * zj;
+                }
+            }
+            None => {
+                for (i, r) in res.iter_mut().enumerate() {
+                    *r += col[i] * zj;
+                }
+            }
+        }
+    }
+}
+
+/// The largest |entry| of m (NaN entries are ignored: the backends reject non-finite data).
+fn max_abs(m: MatRef<'_, f64>) -> f64 {
+    let (rows, cols) = (m.nrows(), m.ncols());
+    if rows == 0 || cols == 0 {
+        return 0.0;
+    }
+    if m.row_stride() == 1 {
+        let (ptr, cs) = (m.as_ptr(), m.col_stride());
+        #[cfg(target_arch = "x86_64")]
+        {
+            if rows >= 4 && std::arch::is_x86_feature_detected!("avx") {
+                // Safety: AVX was just detected; each column is `rows` contiguous entries from
+                // ptr + j col_stride (unit row stride), alive as long as m.
+                return unsafe { max_abs_avx(ptr, cs, rows, cols) };
+            }
+        }
+        let mut big = 0.0f64;
+        for j in 0..cols {
+            // Safety: as above.
+            let col = unsafe { std::slice::from_raw_parts(ptr.offset(j as isize * cs), rows) };
+            for &v in col {
+                let v = v.abs();
+                big = if v > big { v } else { big };
+            }
+        }
+        return big;
+    }
+    let mut big = 0.0f64;
+    for j in 0..cols {
+        for i in 0..rows {
+            let v = m[(i, j)].abs();
+            big = if v > big { v } else { big };
+        }
+    }
+    big
+}
+
+/// [`max_abs`] on AVX: every column in steps of four, its last four entries once more (max is idempotent,
+/// so the overlap costs nothing in correctness and saves a scalar tail).
+///
+/// # Safety
+/// AVX must be available; `rows >= 4`; column j is `rows` readable entries from `ptr + j cs`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn max_abs_avx(ptr: *const f64, cs: isize, rows: usize, cols: usize) -> f64 {
+    use std::arch::x86_64::*;
+    let mask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFF_FFFF_FFFF_FFFF));
+    let mut m0 = _mm256_setzero_pd();
+    let mut m1 = _mm256_setzero_pd();
+    for j in 0..cols {
+        // Safety (all loads): within column j, by the caller's contract.
+        let c = unsafe { ptr.offset(j as isize * cs) };
+        let mut i = 0;
+        while i + 8 <= rows {
+            m0 = _mm256_max_pd(
+                m0,
+                _mm256_and_pd(unsafe { _mm256_loadu_pd(c.add(i)) }, mask),
+            );
+            m1 = _mm256_max_pd(
+                m1,
+                _mm256_and_pd(unsafe { _mm256_loadu_pd(c.add(i + 4)) }, mask),
+            );
+            i += 8;
+        }
+        if i + 4 <= rows {
+            m0 = _mm256_max_pd(
+                m0,
+                _mm256_and_pd(unsafe { _mm256_loadu_pd(c.add(i)) }, mask),
+            );
+        }
+        m1 = _mm256_max_pd(
+            m1,
+            _mm256_and_pd(unsafe { _mm256_loadu_pd(c.add(rows - 4)) }, mask),
+        );
+    }
+    let mut out = [0.0f64; 4];
+    unsafe { _mm256_storeu_pd(out.as_mut_ptr(), _mm256_max_pd(m0, m1)) };
+    out[0].max(out[1]).max(out[2].max(out[3]))
+}
+
+fn col_as_mat(c: ColRef<'_, f64>) -> MatRef<'_, f64> {
+    c.as_mat()
+}
+
+/// Whether every entry of A, b, E, f and z is at most `limit` in magnitude.
+pub(crate) fn within(p: &ProblemRef<'_>, z: ColRef<'_, f64>, limit: f64) -> bool {
+    let big = max_abs(p.a)
+        .max(max_abs(col_as_mat(p.b)))
+        .max(max_abs(p.e))
+        .max(max_abs(col_as_mat(p.f)))
+        .max(max_abs(col_as_mat(z)));
+    big <= limit
 }

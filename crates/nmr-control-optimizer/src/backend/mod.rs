@@ -28,7 +28,8 @@ pub use clarabel::ClarabelSolver;
 ///
 /// 1. the size limits ([`MAX_VARIABLES`](crate::MAX_VARIABLES), [`MAX_ROWS`](crate::MAX_ROWS),
 ///    [`MAX_ENTRIES`](crate::MAX_ENTRIES)), before the backend allocates anything;
-/// 2. an `Optimal` answer is checked: x and the objective finite, every row and bound held to
+/// 2. an `Optimal` answer is checked: x and the objective finite and, when some entry is beyond about
+///    1e60 (where the backends' row norms can overflow), every row and bound held to
 ///    [`Settings::feasibility_tolerance`] (relative to the row's 1-norm and right-hand side, plus the
 ///    rounding of evaluating the row);
 /// 3. an answer that fails the check, a contradiction or an iteration limit on a problem with rows whose
@@ -85,7 +86,8 @@ impl Solver {
         )?;
         self.solve_with_backend(problem, solution)?;
         let tol = self.settings.feasibility_tolerance;
-        let trusted = solution.status == Status::Optimal && self.check.holds(&problem, solution, tol);
+        let trusted =
+            solution.status == Status::Optimal && self.check.holds(&problem, solution, tol, true);
         if trusted {
             return Ok(());
         }
@@ -98,7 +100,7 @@ impl Solver {
             self.conditioned = copy;
             outcome?;
             let passes = solution.status != Status::Optimal
-                || self.check.holds(&problem, solution, tol);
+                || self.check.holds(&problem, solution, tol, false);
             if passes {
                 return Ok(());
             }
@@ -135,14 +137,12 @@ impl Solver {
     /// start from it.
     fn numerical_failure(&mut self, problem: &ProblemRef<'_>, solution: &mut Solution) {
         let iterations = solution.iterations;
-        solution.reset(
-            problem.num_vars(),
-            problem.a.nrows(),
-            problem.e.nrows(),
-        );
+        solution.reset(problem.num_vars(), problem.a.nrows(), problem.e.nrows());
         solution.status = Status::NumericalFailure;
         solution.iterations = iterations;
-        solution.objective = (0..problem.d.nrows()).map(|i| problem.d[i] * problem.d[i]).sum();
+        solution.objective = (0..problem.d.nrows())
+            .map(|i| problem.d[i] * problem.d[i])
+            .sum();
         self.active_set.forget_warm_start();
     }
 }

@@ -1,0 +1,148 @@
+//! The fuzz targets' invariant (`nmr_control_optimizer::audit`) on the seed corpus in `fuzz/corpus` and on a
+//! few thousand deterministic mutations of it, so that CI (stable, no libFuzzer) runs the same check in
+//! seconds: parsing never panics; each backend's answer is an error or passes the audit (Optimal: every row
+//! held, the objective finite; x never NaN). Inputs the fuzzer found that broke it are kept here as tests.
+
+use std::path::PathBuf;
+
+use nmr_control_optimizer::audit::{check_problem_bytes, check_problem_text};
+
+/// splitmix64.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
+
+fn corpus(target: &str) -> Vec<Vec<u8>> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fuzz/corpus")
+        .join(target);
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| {
+            panic!(
+                "the seed corpus {} is part of the repository: {e}",
+                dir.display()
+            )
+        })
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert!(!files.is_empty(), "empty seed corpus {}", dir.display());
+    files.iter().map(|f| std::fs::read(f).unwrap()).collect()
+}
+
+/// Numbers a mutation writes into a problem file.
+const NUMBERS: [&str; 18] = [
+    "0", "1", "-1", "1e155", "-1e155", "1e-200", "1e-310", "1e308", "-1e308", "1e300", "1e-300",
+    "2.5", "null", "[]", "[1]", "\"abc\"", "1e400", "-0",
+];
+
+/// One deterministic mutation of a problem file: replace a number by another, delete or duplicate a span,
+/// or flip a byte.
+fn mutate(text: &[u8], rng: &mut Rng) -> Vec<u8> {
+    let mut t = text.to_vec();
+    for _ in 0..1 + rng.below(3) {
+        if t.is_empty() {
+            break;
+        }
+        let at = rng.below(t.len());
+        match rng.below(4) {
+            0 => {
+                // The number (or token) at `at`, replaced.
+                let start = (0..=at)
+                    .rev()
+                    .find(|&i| !(t[i].is_ascii_alphanumeric() || b".-+".contains(&t[i])))
+                    .map_or(0, |i| i + 1);
+                let end = (at..t.len())
+                    .find(|&i| !(t[i].is_ascii_alphanumeric() || b".-+".contains(&t[i])))
+                    .unwrap_or(t.len());
+                let with = NUMBERS[rng.below(NUMBERS.len())].as_bytes();
+                t.splice(start..end.max(start), with.iter().copied());
+            }
+            1 => {
+                let end = (at + 1 + rng.below(8)).min(t.len());
+                t.drain(at..end);
+            }
+            2 => {
+                let end = (at + 1 + rng.below(16)).min(t.len());
+                let span: Vec<u8> = t[at..end].to_vec();
+                t.splice(at..at, span);
+            }
+            _ => t[at] = b"[],{}:0123456789e-.\"n"[rng.below(21)],
+        }
+    }
+    t
+}
+
+fn check_text(bytes: &[u8]) {
+    if let Ok(text) = std::str::from_utf8(bytes) {
+        if let Err(e) = check_problem_text(text) {
+            panic!("invariant broken: {e}\ninput: {text}");
+        }
+    }
+}
+
+#[test]
+fn seed_corpus_of_problem_files_keeps_the_invariant() {
+    for seed in corpus("problem_file") {
+        check_text(&seed);
+    }
+}
+
+#[test]
+fn mutated_problem_files_keep_the_invariant() {
+    let seeds = corpus("problem_file");
+    let mut rng = Rng(0x5EED);
+    for _ in 0..3000 {
+        let seed = &seeds[rng.below(seeds.len())];
+        check_text(&mutate(seed, &mut rng));
+    }
+}
+
+#[test]
+fn problems_from_bytes_keep_the_invariant() {
+    for seed in corpus("problem_bytes") {
+        check_problem_bytes(&seed).unwrap();
+    }
+    let mut rng = Rng(0xB17E5);
+    for _ in 0..3000 {
+        let len = 1 + rng.below(60);
+        // Mostly ordinary values, an extreme one in about one byte of eight.
+        let bytes: Vec<u8> = (0..len)
+            .map(|_| {
+                let r = rng.next();
+                if r % 8 == 0 {
+                    0xF0 | (r >> 8) as u8
+                } else {
+                    ((r >> 8) % 0xF0) as u8
+                }
+            })
+            .collect();
+        if let Err(e) = check_problem_bytes(&bytes) {
+            panic!("invariant broken: {e}\ninput: {bytes:?}");
+        }
+    }
+}
+
+/// Found by the `problem_bytes` target: C with a column scaled by 1e155 next to ordinary ones. The native
+/// solver reported `Optimal` with x1 = 3e-155 (the row 1e155 x1 - 1e-6 x2 then costs 9.2) and an objective
+/// of 17.3 where ||C x - d||^2 = 31.9 at its x; its rows held, so the row check alone let it through. An
+/// entry of C beyond the safe range now sends the problem to the equilibrated re-solve.
+#[test]
+fn found_c_column_at_1e155_next_to_ordinary_ones() {
+    let bytes = [
+        173u8, 176, 104, 250, 249, 160, 2, 129, 131, 29, 120, 77, 212, 210, 27, 58, 102, 2, 76,
+        252, 163, 226, 155, 52, 220, 221, 248, 5, 241, 49, 241, 0, 0, 51, 23, 107, 110, 143,
+    ];
+    check_problem_bytes(&bytes).unwrap();
+}
