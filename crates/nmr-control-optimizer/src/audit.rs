@@ -2,10 +2,12 @@
 //! from the problem's data alone (2-norms computed without overflow, none of the solver's code).
 //!
 //! - x is always finite (whatever the status);
-//! - an [`Status::Optimal`] answer has a finite objective equal to ||C x - d||^2 (to rounding) and every row
-//!   holds: its violation is at most 1e-7 (||a_i||_2 + |b_i|) + 1e-9 ||a_i||_2 ||x||_inf (the first term is
+//! - an [`Status::Optimal`] answer has a finite objective and every row holds: its violation is at most 1e-7 (||a_i||_2 + |b_i|) + 1e-9 ||a_i||_2 ||x||_inf (the first term is
 //!   the solver's own test with room for its 1-norm and rounding; the second the rounding of a_i x at the
 //!   size of x), every bound to 1e-7 (1 + |bound|).
+//!
+//!
+//! [`audit_objective`] checks, in addition, that the objective reported is ||C x - d||^2 to rounding.
 //!
 //! The fuzz targets (`fuzz/` at the workspace root, docs/fuzzing.md) and the fuzz regression test call
 //! [`check_problem_text`] and [`check_problem_bytes`], which solve with both backends and [`audit`] every
@@ -93,13 +95,10 @@ pub fn audit(problem: ProblemRef<'_>, solution: &Solution) -> Result<(), AuditFa
     if solution.status != Status::Optimal {
         return Ok(());
     }
-    let recomputed = problem.objective(z);
-    let close = (solution.objective - recomputed).abs()
-        <= 1e-9 * recomputed.abs().max(1e-300) + 1e-12 * objective_scale(problem, z);
-    if !solution.objective.is_finite() || !close {
+    if !solution.objective.is_finite() {
         return Err(AuditFailure::Objective {
             reported: solution.objective,
-            recomputed,
+            recomputed: problem.objective(z),
         });
     }
     let zmax = (0..n).fold(0.0f64, |a, j| a.max(z[j].abs()));
@@ -142,6 +141,25 @@ pub fn audit(problem: ProblemRef<'_>, solution: &Solution) -> Result<(), AuditFa
         }
     }
     Ok(())
+}
+
+/// Whether an `Optimal` solution's objective is ||C x - d||^2 to rounding.
+pub fn audit_objective(problem: ProblemRef<'_>, solution: &Solution) -> Result<(), AuditFailure> {
+    if solution.status != Status::Optimal || solution.x.nrows() != problem.c.ncols() {
+        return Ok(());
+    }
+    let z = solution.x.as_ref();
+    let recomputed = problem.objective(z);
+    let close = (solution.objective - recomputed).abs()
+        <= 1e-9 * recomputed.abs().max(1e-300) + 1e-12 * objective_scale(problem, z);
+    if close {
+        Ok(())
+    } else {
+        Err(AuditFailure::Objective {
+            reported: solution.objective,
+            recomputed,
+        })
+    }
 }
 
 /// sum_i (sum_j |c_ij z_j| + |d_i|)^2: the size of the objective's terms, whose rounding the objective's

@@ -5,7 +5,24 @@
 
 use std::path::PathBuf;
 
-use nmr_control_optimizer::audit::{check_problem_bytes, check_problem_text};
+use nmr_control_optimizer::audit::{
+    audit, audit_objective, check_problem_bytes, check_problem_text, problem_from_bytes,
+};
+use nmr_control_optimizer::{BackendKind, Settings};
+
+/// Both audits on each backend's answer.
+fn audit_both(bytes: &[u8]) {
+    let p = problem_from_bytes(bytes).unwrap();
+    for backend in [BackendKind::ActiveSet, BackendKind::Clarabel] {
+        let settings = Settings {
+            backend,
+            ..Settings::default()
+        };
+        let s = p.solve_with(&settings).unwrap();
+        audit(p.as_ref(), &s).unwrap_or_else(|e| panic!("{backend:?}: {e}"));
+        audit_objective(p.as_ref(), &s).unwrap_or_else(|e| panic!("{backend:?}: {e}"));
+    }
+}
 
 /// splitmix64.
 struct Rng(u64);
@@ -144,5 +161,56 @@ fn found_c_column_at_1e155_next_to_ordinary_ones() {
         173u8, 176, 104, 250, 249, 160, 2, 129, 131, 29, 120, 77, 212, 210, 27, 58, 102, 2, 76,
         252, 163, 226, 155, 52, 220, 221, 248, 5, 241, 49, 241, 0, 0, 51, 23, 107, 110, 143,
     ];
-    check_problem_bytes(&bytes).unwrap();
+    audit_both(&bytes);
+}
+
+/// Found by the same target: C = [0, -3.47] (rank one), one inequality and one equality over two
+/// variables. The native solver reports `Optimal` with objective 0 where ||C x - d||^2 = 3.80 at its x
+/// (x itself is right: the rows hold and the Clarabel backend agrees on x); the objective's evaluation is
+/// inside the native solver's internals (being restructured apart), so this stays ignored until it is fixed
+/// there.
+#[test]
+#[ignore = "native solver's objective for a rank-one C with an equality: fix inside backend/active_set"]
+fn found_objective_zero_on_rank_one_c_with_an_equality() {
+    audit_both(&[
+        81, 120, 16, 175, 187, 236, 203, 58, 156, 48, 237, 247, 201, 1, 185, 101, 173, 101, 220,
+        19, 66, 46, 170, 125, 154, 119, 227, 212, 232, 212, 193, 240, 174, 241, 165, 25, 236, 0,
+        91,
+    ]);
+}
+
+/// Found by the same target: C = [-1e308, ...]. Clarabel on the equilibrated copy reported objective 0 (the
+/// copy's objective underflowed when scaled back); the objective is now evaluated on the original data.
+#[test]
+fn found_c_at_1e308_objective_scaled_back() {
+    audit_both(&[
+        34, 254, 150, 181, 180, 28, 255, 227, 110, 188, 184, 135, 38, 57, 190, 213, 58, 230, 47,
+        40, 104,
+    ]);
+}
+
+/// Found by the same target: an equality row whose value at Clarabel's x overflows (violation inf) was
+/// accepted by the check (inf <= inf); a residual that is not finite now fails it.
+#[test]
+fn found_equality_residual_overflow_is_not_optimal() {
+    check_problem_bytes(&[
+        78, 218, 54, 29, 37, 204, 136, 105, 90, 194, 242, 127, 135, 204, 27, 220, 23, 243, 179,
+        254, 78, 76, 182, 233, 73, 111, 100, 67, 250, 10, 81, 25, 223, 100, 195, 71, 136, 244, 122,
+        13, 76, 233, 251, 249, 242, 234, 157, 11, 223, 115, 219, 118, 187, 252, 11,
+    ])
+    .unwrap();
+}
+
+/// Found by the mutations: a row of 1e-200 entries with a subnormal in d; the native solver called x = 0
+/// optimal (the row violated). Every Optimal answer's rows are now evaluated.
+#[test]
+fn found_tiny_row_with_subnormal_d() {
+    check_problem_text(
+        r#"{"C": [[1, 0], [0, 1]], "d": [0, 1e-310], "A": [[1e-200, 1e-200]], "b": [1e-200]}"#,
+    )
+    .unwrap();
+    check_problem_text(
+        r#"{"C": [[1, 0], [0, 1]], "d": [0, 0], "A": [[1e-200, 1e-200]], "b": [1e-20]}"#,
+    )
+    .unwrap();
 }

@@ -1,9 +1,5 @@
 //! The check behind every [`Status::Optimal`]: x and the objective finite, every row and bound held.
 //!
-//! The backends test feasibility against each row's 2-norm; that test is sound as long as no norm
-//! overflows. So the check always tests x and the objective for finiteness, scans A, b, E, f and x for an
-//! entry beyond `SAFE_MAX` (about 1e60; one comparison per entry), and only then evaluates the rows:
-//!
 //! A backend's answer is only as good as its arithmetic: a row whose norm overflows can be judged satisfied
 //! when it is not, a factor that overflows leaves NaN in x. The rows are evaluated at z once more
 //! (O(rows n), without squares, so nothing overflows that the answer itself does not):
@@ -52,9 +48,6 @@ impl AnswerCheck {
         // feasibility stands; the rows are evaluated again only when some entry is beyond it.
         if first && max_abs(p.c).max(max_abs(col_as_mat(p.d))) > SAFE_MAX {
             return false;
-        }
-        if within(p, z, SAFE_MAX) {
-            return true;
         }
         let bound_ok = |lo: f64, hi: f64, v: f64| {
             // (Written so that a NaN fails.)
@@ -119,7 +112,9 @@ impl AnswerCheck {
                 continue;
             }
             let b = rhs[i].abs();
-            // (Written so that a NaN fails.)
+            if !r.is_finite() {
+                return false;
+            }
             if r.abs() <= (tol + rounding) * b {
                 continue;
             }
@@ -138,23 +133,105 @@ impl AnswerCheck {
     }
 }
 
-/// res += m z (the full check's pass over every entry; only for problems with entries beyond the safe
-/// range).
+/// res += m z: the check's one pass over every entry, so it is written for speed (columns as raw
+/// contiguous runs; on AVX2 with FMA, blocks of rows held in registers across the columns, which changes only
+/// the check's own rounding).
 fn residuals(m: MatRef<'_, f64>, z: ColRef<'_, f64>, res: &mut [f64]) {
-    for j in 0..m.ncols() {
-        let zj = z[j];
-        let col = m.col(j);
-        match col.try_as_col_major() {
-            Some(c) => {
-                for (r, &a) in res.iter_mut().zip(c.as_slice()) {
+    let (rows, cols) = (m.nrows(), m.ncols());
+    match z.try_as_col_major() {
+        Some(zs) if m.row_stride() == 1 && rows > 0 => {
+            let zs = zs.as_slice();
+            let (ptr, cs) = (m.as_ptr(), m.col_stride());
+            #[cfg(target_arch = "x86_64")]
+            {
+                if rows >= 4
+                    && std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+                {
+                    // Safety: the features were just detected; column j is `rows` contiguous entries from
+                    // ptr + j col_stride (unit row stride), alive as long as m; res has `rows` entries.
+                    unsafe { residuals_fma(ptr, cs, rows, zs, res.as_mut_ptr()) };
+                    return;
+                }
+            }
+            for (j, &zj) in zs.iter().enumerate().take(cols) {
+                // Safety: as above.
+                let col = unsafe { std::slice::from_raw_parts(ptr.offset(j as isize * cs), rows) };
+                for (r, &a) in res.iter_mut().zip(col) {
                     *r += a * zj;
                 }
             }
-            None => {
+        }
+        _ => {
+            for j in 0..cols {
+                let zj = z[j];
                 for (i, r) in res.iter_mut().enumerate() {
-                    *r += col[i] * zj;
+                    *r += m[(i, j)] * zj;
                 }
             }
+        }
+    }
+}
+
+/// [`residuals`] on AVX2 + FMA: rows in blocks of 16 and then 4 held in registers over all columns; the last
+/// rows (fewer than 4) by scalar fused multiply-adds.
+///
+/// # Safety
+/// AVX2 and FMA available; `rows >= 4`; column j is `rows` readable entries from `ptr + j cs` for
+/// j < zs.len(); `res` points to `rows` writable entries.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn residuals_fma(ptr: *const f64, cs: isize, rows: usize, zs: &[f64], res: *mut f64) {
+    use std::arch::x86_64::*;
+    let n = zs.len();
+    let zp = zs.as_ptr();
+    let mut i = 0;
+    // Safety (every access below): rows i .. i + 16 (or + 4, or the last ones) of columns j < n, and the
+    // same entries of res, all within the caller's bounds.
+    unsafe {
+        while i + 16 <= rows {
+            let r = res.add(i);
+            let (mut a0, mut a1, mut a2, mut a3) = (
+                _mm256_loadu_pd(r),
+                _mm256_loadu_pd(r.add(4)),
+                _mm256_loadu_pd(r.add(8)),
+                _mm256_loadu_pd(r.add(12)),
+            );
+            let mut c = ptr.add(i);
+            for j in 0..n {
+                let zj = _mm256_set1_pd(*zp.add(j));
+                a0 = _mm256_fmadd_pd(_mm256_loadu_pd(c), zj, a0);
+                a1 = _mm256_fmadd_pd(_mm256_loadu_pd(c.add(4)), zj, a1);
+                a2 = _mm256_fmadd_pd(_mm256_loadu_pd(c.add(8)), zj, a2);
+                a3 = _mm256_fmadd_pd(_mm256_loadu_pd(c.add(12)), zj, a3);
+                c = c.offset(cs);
+            }
+            _mm256_storeu_pd(r, a0);
+            _mm256_storeu_pd(r.add(4), a1);
+            _mm256_storeu_pd(r.add(8), a2);
+            _mm256_storeu_pd(r.add(12), a3);
+            i += 16;
+        }
+        while i + 4 <= rows {
+            let r = res.add(i);
+            let mut a0 = _mm256_loadu_pd(r);
+            let mut c = ptr.add(i);
+            for j in 0..n {
+                a0 = _mm256_fmadd_pd(_mm256_loadu_pd(c), _mm256_set1_pd(*zp.add(j)), a0);
+                c = c.offset(cs);
+            }
+            _mm256_storeu_pd(r, a0);
+            i += 4;
+        }
+        while i < rows {
+            let mut acc = *res.add(i);
+            let mut c = ptr.add(i);
+            for j in 0..n {
+                acc = (*c).mul_add(*zp.add(j), acc);
+                c = c.offset(cs);
+            }
+            *res.add(i) = acc;
+            i += 1;
         }
     }
 }
@@ -241,14 +318,4 @@ unsafe fn max_abs_avx(ptr: *const f64, cs: isize, rows: usize, cols: usize) -> f
 
 fn col_as_mat(c: ColRef<'_, f64>) -> MatRef<'_, f64> {
     c.as_mat()
-}
-
-/// Whether every entry of A, b, E, f and z is at most `limit` in magnitude.
-pub(crate) fn within(p: &ProblemRef<'_>, z: ColRef<'_, f64>, limit: f64) -> bool {
-    let big = max_abs(p.a)
-        .max(max_abs(col_as_mat(p.b)))
-        .max(max_abs(p.e))
-        .max(max_abs(col_as_mat(p.f)))
-        .max(max_abs(col_as_mat(z)));
-    big <= limit
 }

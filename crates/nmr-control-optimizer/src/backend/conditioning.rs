@@ -184,9 +184,9 @@ impl Conditioned {
         }
     }
 
-    /// Turns the copy's solution into the original's: with C scaled by s = 2^k and row i by r_i, the
-    /// stationarity s^2 C^T (C z - d) = sum r_i a_i lambda'_i + ... gives lambda_i = r_i lambda'_i / s^2, and
-    /// the objective is the copy's over s^2.
+    /// Turns the copy's multipliers into the original's: with C scaled by s = 2^k and row i by r_i, the
+    /// stationarity s^2 C^T (C z - d) = sum r_i a_i lambda'_i + ... gives lambda_i = r_i lambda'_i / s^2 (and
+    /// the objective the copy's over s^2, which the caller replaces by the original's at x).
     pub(crate) fn unscale(&self, sol: &mut Solution) {
         let ma = sol.inequality_multipliers.nrows();
         let k2 = -2 * self.objective_exp;

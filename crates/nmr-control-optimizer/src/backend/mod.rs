@@ -28,8 +28,7 @@ pub use clarabel::ClarabelSolver;
 ///
 /// 1. the size limits ([`MAX_VARIABLES`](crate::MAX_VARIABLES), [`MAX_ROWS`](crate::MAX_ROWS),
 ///    [`MAX_ENTRIES`](crate::MAX_ENTRIES)), before the backend allocates anything;
-/// 2. an `Optimal` answer is checked: x and the objective finite and, when some entry is beyond about
-///    1e60 (where the backends' row norms can overflow), every row and bound held to
+/// 2. an `Optimal` answer is checked: x and the objective finite, every row and bound held to
 ///    [`Settings::feasibility_tolerance`] (relative to the row's 1-norm and right-hand side, plus the
 ///    rounding of evaluating the row);
 /// 3. an answer that fails the check, a contradiction or an iteration limit on a problem with rows whose
@@ -99,6 +98,9 @@ impl Solver {
             copy.unscale(solution);
             self.conditioned = copy;
             outcome?;
+            // The copy's objective can under- or overflow where the original's does not (C scaled by
+            // 2^-1000 squares to 2^-2000): it is evaluated on the original data.
+            solution.objective = problem.objective(solution.x.as_ref());
             let passes = solution.status != Status::Optimal
                 || self.check.holds(&problem, solution, tol, false);
             if passes {
@@ -111,12 +113,12 @@ impl Solver {
         Ok(())
     }
 
-    /// Runs the configured backend on the problem as given.
+    /// Runs the configured backend on the problem as given; returns the backend that ran.
     fn solve_with_backend(
         &mut self,
         problem: ProblemRef<'_>,
         solution: &mut Solution,
-    ) -> Result<(), Error> {
+    ) -> Result<BackendKind, Error> {
         let backend = match self.settings.backend {
             BackendKind::Auto if problem.num_vars() > self.settings.auto_clarabel_above => {
                 BackendKind::Clarabel
@@ -127,9 +129,13 @@ impl Solver {
         match backend {
             BackendKind::Clarabel => {
                 problem.validate()?;
-                self.clarabel.solve(problem, &self.settings, solution)
+                self.clarabel.solve(problem, &self.settings, solution)?;
+                Ok(BackendKind::Clarabel)
             }
-            _ => self.active_set.solve(problem, &self.settings, solution),
+            _ => {
+                self.active_set.solve(problem, &self.settings, solution)?;
+                Ok(BackendKind::ActiveSet)
+            }
         }
     }
 
