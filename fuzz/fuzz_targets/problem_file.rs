@@ -6,9 +6,9 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    if let Ok(text) = std::str::from_utf8(data) {
-        if let Err(e) = nmr_control_optimizer::audit::check_problem_text(text) {
-            panic!("invariant broken: {e}\n{text}");
-        }
+    if let Ok(text) = std::str::from_utf8(data)
+        && let Err(e) = nmr_control_optimizer::audit::check_problem_text(text)
+    {
+        panic!("invariant broken: {e}\n{text}");
     }
 });

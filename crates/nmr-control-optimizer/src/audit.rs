@@ -108,7 +108,7 @@ pub fn audit(problem: ProblemRef<'_>, solution: &Solution) -> Result<(), AuditFa
             let violation = if eq { r.abs() } else { -r };
             let na = row_norm(m, i);
             let allowed = 1e-7 * (na + rhs[i].abs()) + 1e-9 * na * zmax;
-            if !(violation <= allowed) {
+            if violation.is_nan() || allowed.is_nan() || violation > allowed {
                 return Err(AuditFailure::Violated {
                     kind,
                     index: i,

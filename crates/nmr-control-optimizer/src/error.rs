@@ -70,7 +70,7 @@ pub enum Error {
         cols: usize,
     },
     /// A NaN or an infinity where only finite numbers are allowed (bounds may be infinite, never NaN).
-    #[error("non-finite value {value:?} in the {part} at row {row}, column {col}")]
+    #[error("non-finite value {} in the {part} at row {row}, column {col}", short(*.value))]
     NonFinite {
         /// The offending part.
         part: Part,
@@ -82,7 +82,7 @@ pub enum Error {
         value: f64,
     },
     /// A lower bound above its upper bound, or a negative slack limit (index n + j for slack j).
-    #[error("invalid bounds on variable {index}: lower {lower:?} > upper {upper:?}")]
+    #[error("invalid bounds on variable {index}: lower {} > upper {}", short(*.lower), short(*.upper))]
     InvalidBounds {
         /// The variable.
         index: usize,
@@ -154,6 +154,16 @@ pub enum Error {
         /// The limit.
         limit: usize,
     },
+}
+
+/// A number as `Display` prints it, or in exponent form when that is long (1e308 has 309 digits).
+fn short(v: f64) -> String {
+    let plain = v.to_string();
+    if plain.len() > 20 {
+        format!("{v:e}")
+    } else {
+        plain
+    }
 }
 
 fn key_prefix(k: &Option<String>) -> String {

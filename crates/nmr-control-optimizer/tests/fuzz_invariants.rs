@@ -102,10 +102,10 @@ fn mutate(text: &[u8], rng: &mut Rng) -> Vec<u8> {
 }
 
 fn check_text(bytes: &[u8]) {
-    if let Ok(text) = std::str::from_utf8(bytes) {
-        if let Err(e) = check_problem_text(text) {
-            panic!("invariant broken: {e}\ninput: {text}");
-        }
+    if let Ok(text) = std::str::from_utf8(bytes)
+        && let Err(e) = check_problem_text(text)
+    {
+        panic!("invariant broken: {e}\ninput: {text}");
     }
 }
 
@@ -138,7 +138,7 @@ fn problems_from_bytes_keep_the_invariant() {
         let bytes: Vec<u8> = (0..len)
             .map(|_| {
                 let r = rng.next();
-                if r % 8 == 0 {
+                if r.is_multiple_of(8) {
                     0xF0 | (r >> 8) as u8
                 } else {
                     ((r >> 8) % 0xF0) as u8

@@ -10,7 +10,8 @@
 //! bound:       lower_j - z_j <= tol (1 + |lower_j|),  z_j - upper_j <= tol (1 + |upper_j|)
 //! ```
 //!
-//! with tol = [`Settings::feasibility_tolerance`](crate::Settings). The solver's own test is
+//! with tol = 1000 [`Settings::feasibility_tolerance`](crate::Settings) (`CHECK_MARGIN`, see `Solver`).
+//! The solver's own test is
 //! b_i - a_i z <= tol (||a_i||_2 + |b_i|); the 1-norm is at least the 2-norm and the second term is the
 //! rounding of evaluating a_i z in another order, so an answer the solver proved passes.
 
@@ -41,7 +42,7 @@ impl AnswerCheck {
         if !sol.objective.is_finite() || z.nrows() != p.num_vars() {
             return false;
         }
-        if !crate::columns::first_non_finite(z).is_none() {
+        if crate::columns::first_non_finite(z).is_some() {
             return false;
         }
         // With every entry in the safe range no row norm of the backend's tests overflows, so its proof of
@@ -125,7 +126,7 @@ impl AnswerCheck {
                 mag += (a * z[j]).abs();
             }
             let allowed = tol * (norm + b) + rounding * (mag + b);
-            if !(r.abs() <= allowed) {
+            if allowed.is_nan() || r.abs() > allowed {
                 return false;
             }
         }

@@ -16,6 +16,12 @@ use conditioning::Conditioned;
 pub use active_set::ActiveSetSolver;
 pub use clarabel::ClarabelSolver;
 
+/// The check of an `Optimal` answer allows this many times the feasibility tolerance: the native solver
+/// accepts, at an ill-conditioned vertex, a violation below its certificate's own rounding, and Clarabel's
+/// polish accepts ten times the tolerance; the check is there to catch the answers that are wrong by the
+/// row's own scale (an overflowed norm, a lost row), not to re-judge those.
+const CHECK_MARGIN: f64 = 1e3;
+
 /// A solver with its settings and the workspaces of its backends (reused from solve to solve; the active-set
 /// backend keeps the previous active set for the warm start). `Send`, so optimizers run in parallel threads.
 ///
@@ -29,7 +35,7 @@ pub use clarabel::ClarabelSolver;
 /// 1. the size limits ([`MAX_VARIABLES`](crate::MAX_VARIABLES), [`MAX_ROWS`](crate::MAX_ROWS),
 ///    [`MAX_ENTRIES`](crate::MAX_ENTRIES)), before the backend allocates anything;
 /// 2. an `Optimal` answer is checked: x and the objective finite, every row and bound held to
-///    [`Settings::feasibility_tolerance`] (relative to the row's 1-norm and right-hand side, plus the
+///    `CHECK_MARGIN` (1000) times [`Settings::feasibility_tolerance`] (relative to the row's 1-norm and right-hand side, plus the
 ///    rounding of evaluating the row);
 /// 3. an answer that fails the check, a contradiction or an iteration limit on a problem with rows whose
 ///    scale is outside about [1e-60, 1e60] (or with subnormal entries) is solved again on an exactly
@@ -84,7 +90,7 @@ impl Solver {
             sum(&[problem.c.nrows(), problem.a.nrows(), problem.e.nrows()]),
         )?;
         self.solve_with_backend(problem, solution)?;
-        let tol = self.settings.feasibility_tolerance;
+        let tol = CHECK_MARGIN * self.settings.feasibility_tolerance;
         let trusted =
             solution.status == Status::Optimal && self.check.holds(&problem, solution, tol, true);
         if trusted {
