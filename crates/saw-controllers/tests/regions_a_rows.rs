@@ -81,6 +81,12 @@ fn fill(fixture: &mut dyn Fixture, state: &State, mode: Mode, dt: f64) -> Filled
 }
 
 /// Asserts that row `row` is the gradient of g and that b = -gain (g(q) - margin).
+/// The period every `fill` of these tests uses.
+const FILL_DT: f64 = 0.01;
+/// The default recovery rates (m/s for Cartesian distances, rad/s for joints).
+const CART: f64 = 0.02;
+const JOINT: f64 = 0.1;
+
 fn assert_row(
     f: &Filled,
     row: usize,
@@ -88,6 +94,8 @@ fn assert_row(
     q: &[f64],
     gain: f64,
     margin: f64,
+    rate: f64,
+    slack_limit: f64,
 ) {
     let grad = gradient(g, q, 1e-6);
     for j in 0..7 {
@@ -98,7 +106,14 @@ fn assert_row(
             f.a[row][j]
         );
     }
-    let want = -gain * (g(q) - margin);
+    // The recovery rule: the damper outside the band, inside it a push-out of at most rate dt + l per
+    // cycle (FILL_DT the period of `fill` in these tests, l the row's user slack limit).
+    let gap = g(q) - margin;
+    let want = if gap >= 0.0 {
+        -gain * gap
+    } else {
+        (gain * -gap).min(rate * FILL_DT + slack_limit)
+    };
     assert!(
         (f.b[row] - want).abs() < 1e-12,
         "rhs of row {row}: {} vs {want}",
@@ -122,7 +137,7 @@ fn plane_row_is_the_gradient_of_the_signed_distance() {
         let f = fill(&mut plane, &a.state, Mode::JointIncrement, 0.01);
         assert_eq!(f.a.len(), 1);
         let g = |q: &[f64]| nu.dot(&(tip(q) - p0));
-        assert_row(&f, 0, &g, &q, 0.3, 0.01);
+        assert_row(&f, 0, &g, &q, 0.3, 0.01, CART, 0.0);
     }
 }
 
@@ -155,7 +170,7 @@ fn plane_set_frame_uses_the_frame_normal_on_both_sides() {
     assert!((plane.normal() - z).norm() < 1e-15);
     let f = fill(&mut plane, &a.state, Mode::JointIncrement, 0.01);
     let g = |q: &[f64]| z.dot(&(tip(q) - o));
-    assert_row(&f, 0, &g, &q, 1.0, 0.0);
+    assert_row(&f, 0, &g, &q, 1.0, 0.0, CART, 0.0);
     // The data normal (0, 0, 1) would give a different right-hand side here.
     let wrong = -(tip(&q).z);
     assert!((f.b[0] - wrong).abs() > 1e-3);
@@ -209,13 +224,25 @@ fn polytope_rows_are_the_face_distance_gradients() {
         for i in 0..3 {
             let nn = normals[i].norm();
             let g = |q: &[f64]| offsets[i] / nn - normals[i].dot(&tip(q)) / nn;
-            assert_row(&f, i, &g, &q, 0.5, 0.02);
+            assert_row(&f, i, &g, &q, 0.5, 0.02, CART, 0.01);
             for j in 0..3 {
                 assert_eq!(f.a_slack[i][j], if i == j { 1.0 } else { 0.0 });
             }
+            // The recovery slack (a fourth column, when some face is inside): coefficient p = the row's
+            // push-out on inside rows, 0 elsewhere.
+            if f.costs.len() == 4 {
+                let inside = f.b[i] > 0.0;
+                assert_eq!(f.a_slack[i][3], if inside { f.b[i] } else { 0.0 });
+            }
         }
-        assert_eq!(f.costs, vec![2.0; 3]);
-        assert_eq!(f.limits, vec![0.01; 3]);
+        let inside = (0..3).any(|i| f.b[i] > 0.0);
+        let (mut costs, mut limits) = (vec![2.0; 3], vec![0.01; 3]);
+        if inside {
+            costs.push(saw_controllers::fixtures::kit::RECOVERY_SLACK_COST);
+            limits.push(1.0);
+        }
+        assert_eq!(f.costs, costs);
+        assert_eq!(f.limits, limits);
     }
 }
 
@@ -232,7 +259,7 @@ fn sphere_rows_are_the_radial_distance_gradients() {
             .unwrap();
         let f = fill(&mut out, &a.state, Mode::JointIncrement, 0.01);
         let g = |q: &[f64]| (tip(q) - c).norm() - 0.05;
-        assert_row(&f, 0, &g, &q, 0.4, 0.01);
+        assert_row(&f, 0, &g, &q, 0.4, 0.01, CART, 0.0);
 
         let mut inside = Sphere::inside("tip", c, 1.5)
             .unwrap()
@@ -242,7 +269,7 @@ fn sphere_rows_are_the_radial_distance_gradients() {
             .unwrap();
         let f = fill(&mut inside, &a.state, Mode::JointIncrement, 0.01);
         let g = |q: &[f64]| 1.5 - (tip(q) - c).norm();
-        assert_row(&f, 0, &g, &q, 0.7, 0.1);
+        assert_row(&f, 0, &g, &q, 0.7, 0.1, CART, 0.0);
     }
 }
 
@@ -267,14 +294,15 @@ fn sphere_at_its_centre_gives_finite_rows() {
             assert!((f.a[0][col] - sign * j[(2, col)]).abs() < 1e-12);
         }
     }
-    // Outside, the centre is deep in the forbidden ball: the row asks to move out by r.
+    // Outside, the centre is deep in the forbidden ball: the row asks to move out at the recovery rate
+    // (0.02 m/s for 0.01 s), not by r in one cycle.
     let f = fill(
         &mut Sphere::outside("tip", p, 0.05).unwrap(),
         &a.state,
         Mode::JointIncrement,
         0.01,
     );
-    assert!((f.b[0] - 0.05).abs() < 1e-12);
+    assert!((f.b[0] - CART * FILL_DT).abs() < 1e-12);
 }
 
 #[test]
@@ -318,10 +346,10 @@ fn cartesian_limit_rows_are_jacobian_rows_and_box_distances() {
         let gx_hi = |q: &[f64]| hi.x - tip(q).x;
         let gy_hi = |q: &[f64]| hi.y - tip(q).y;
         let gz_lo = |q: &[f64]| tip(q).z - lo.z;
-        assert_row(&f, 6, &gx_lo, &q, 0.6, 0.0);
-        assert_row(&f, 7, &gx_hi, &q, 0.6, 0.0);
-        assert_row(&f, 8, &gy_hi, &q, 0.6, 0.0);
-        assert_row(&f, 9, &gz_lo, &q, 0.6, 0.0);
+        assert_row(&f, 6, &gx_lo, &q, 0.6, 0.0, CART, 0.0);
+        assert_row(&f, 7, &gx_hi, &q, 0.6, 0.0, CART, 0.0);
+        assert_row(&f, 8, &gy_hi, &q, 0.6, 0.0, CART, 0.0);
+        assert_row(&f, 9, &gz_lo, &q, 0.6, 0.0, CART, 0.0);
     }
 }
 
@@ -352,8 +380,8 @@ fn joint_limit_rows_are_the_distance_gradients() {
         for j in 0..7 {
             let lo = |q: &[f64]| q[j] - lower[j];
             let hi = |q: &[f64]| upper[j] - q[j];
-            assert_row(&f, 2 * j, &lo, &q, 1.0, 0.05);
-            assert_row(&f, 2 * j + 1, &hi, &q, 1.0, 0.05);
+            assert_row(&f, 2 * j, &lo, &q, 1.0, 0.05, JOINT, 0.0);
+            assert_row(&f, 2 * j + 1, &hi, &q, 1.0, 0.05, JOINT, 0.0);
         }
     }
 }
@@ -374,7 +402,24 @@ fn joint_limits_on_selected_joints() {
     want[3][3] = -1.0;
     assert_eq!(f.a, want);
     let q = Q_HOME;
-    assert_eq!(f.b, vec![-1.0 - q[5], q[5] - 1.0, -3.0 - q[3], q[3] + 1.0]);
+    // Damper rows on the gaps q_j - lower_j and upper_j - q_j (gain 1); an inside gap (negative) asks for
+    // the recovery push-out min(-g, 0.1 rad/s * dt) instead.
+    let rule = |g: f64| {
+        if g >= 0.0 {
+            -g
+        } else {
+            (-g).min(JOINT * FILL_DT)
+        }
+    };
+    let want_b = [
+        rule(q[5] + 1.0),
+        rule(1.0 - q[5]),
+        rule(q[3] + 3.0),
+        rule(-1.0 - q[3]),
+    ];
+    for (b, w) in f.b.iter().zip(want_b) {
+        assert!((b - w).abs() < 1e-15, "{:?} vs {want_b:?}", f.b);
+    }
 }
 
 #[test]
@@ -852,7 +897,7 @@ fn attached_plane_follows_its_frame_consistently() {
     let table = a.state.kinematics_id("table").unwrap();
     let n_local = Vector3::new(0.1, 0.2, 1.0);
     let p_local = Vector3::new(0.05, 0.0, -0.02);
-    let mut plane = Plane::attached("tip", "table", n_local, p_local)
+    let plane = Plane::attached("tip", "table", n_local, p_local)
         .unwrap()
         .with_margin(0.003)
         .unwrap();
@@ -864,12 +909,14 @@ fn attached_plane_follows_its_frame_consistently() {
     .enumerate()
     {
         a.state.kinematics_mut(table).frame = *frame;
+        // A fresh plane for each frame: the same one would predict the jump between them as a motion.
+        let mut plane = plane.clone();
         let f = fill(&mut plane, &a.state, Mode::JointIncrement, 0.01);
         let n = frame.rotation * n_local.normalize();
         let p0 = (frame * nalgebra::Point3::from(p_local)).coords;
         assert!((plane.normal() - n).norm() < 1e-15, "frame {i}");
         let g = |q: &[f64]| n.dot(&(tip(q) - p0));
-        assert_row(&f, 0, &g, &q, 1.0, 0.003);
+        assert_row(&f, 0, &g, &q, 1.0, 0.003, CART, 0.0);
     }
     // An unknown reference is an error at initialisation.
     let mut bad = Plane::attached("tip", "nowhere", n_local, p_local).unwrap();

@@ -44,7 +44,15 @@ fn row_is_minus_the_gradient_of_the_angle() {
         let minus_g: Vec<f64> = g.iter().map(|x| -x).collect();
         assert_close(&f.a[0], &minus_g, 1e-8, "cone row");
         let theta = angle(&z0, &a);
-        assert!((f.b[0] - gain * (theta - alpha + m)).abs() < 1e-12);
+        // The damper outside the band; inside it (theta > alpha - m) the recovery push-out, at most
+        // 0.1 rad/s (the default recovery rate) times dt.
+        let gap = alpha - m - theta;
+        let want = if gap >= 0.0 {
+            -gain * gap
+        } else {
+            (gain * -gap).min(0.1 * 0.01)
+        };
+        assert!((f.b[0] - want).abs() < 1e-12, "{} vs {want}", f.b[0]);
         assert!((cone.angle(&arm_kinematics(q).0.rotation) - theta).abs() < 1e-12);
         // It is the cosine form (z x a)^T J_w >= -k (a.z - cos alpha) divided by sin(theta).
         let (_, jac) = arm_kinematics(q);
@@ -67,7 +75,8 @@ fn degenerate_directions() {
     let f = fill(&mut cone, &arm.state, Mode::JointIncrement, 0.01).unwrap();
     assert!(f.a[0].iter().all(|x| x.abs() < 1e-6));
     assert!((f.b[0] + 0.3).abs() < 1e-9);
-    // z = -a: a perpendicular rotation is required, at the full rate.
+    // z = -a: a perpendicular rotation is required, at the recovery rate (0.1 rad/s for 0.01 s), not
+    // the whole way in one cycle (which was 1830 rad/s at a joint).
     let mut cone = Cone::new("flange", Vector3::z(), -z0, 0.3)
         .unwrap()
         .with_gain(0.5)
@@ -76,7 +85,7 @@ fn degenerate_directions() {
     let f = fill(&mut cone, &arm.state, Mode::JointIncrement, 0.01).unwrap();
     assert!(f.a[0].iter().all(|x| x.is_finite()));
     assert!(f.a[0].iter().map(|x| x * x).sum::<f64>() > 0.1);
-    assert!((f.b[0] - 0.5 * (PI - 0.3)).abs() < 1e-6);
+    assert!((f.b[0] - 0.1 * 0.01).abs() < 1e-12);
 }
 
 #[test]
@@ -95,8 +104,13 @@ fn velocity_mode_scales_the_x_coefficients_by_dt() {
     let scaled: Vec<f64> = inc.a[0].iter().map(|x| x * dt).collect();
     assert_close(&vel.a[0], &scaled, 1e-15, "velocity row");
     assert_eq!(vel.b, inc.b);
-    assert_eq!(inc.a_slack, vec![vec![1.0]]);
+    // The user's slack (coefficient gain = 1), then the recovery slack (the axis is outside the cone: its
+    // coefficient is the row's push-out, min(gain (-g), rate dt + gain l)).
+    assert_eq!(inc.a_slack[0][0], 1.0);
+    assert_eq!(inc.a_slack[0][1], inc.b[0]);
+    assert!((inc.b[0] - (0.1 * dt + 0.1)).abs() < 1e-15);
     assert_eq!((inc.slack_costs[0], inc.slack_limits[0]), (2.0, 0.1));
+    assert_eq!(inc.slack_limits[1], 1.0);
 }
 
 #[test]
