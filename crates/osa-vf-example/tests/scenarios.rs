@@ -99,23 +99,22 @@ fn cooperative_slides_along_the_axis_and_stops_at_the_box() {
 }
 
 #[test]
-fn conflict_fails_safe_naming_both_planes() {
+fn conflict_holds_still_inside_both_planes() {
+    // The tool starts inside both planes' forbidden sides: each plane's recovery row forbids going deeper,
+    // and x = 0 satisfies both, so the arm holds its height every cycle with status OK.
     let (s, r, m) = run("conflict");
-    assert!(s.expect.infeasible);
-    assert_eq!(m.failed_cycles, m.cycles);
-    assert!(
-        r.named_fixtures.iter().any(|n| n == "floor"),
-        "{:?}",
-        r.named_fixtures
-    );
-    assert!(
-        r.named_fixtures.iter().any(|n| n == "ceiling"),
-        "{:?}",
-        r.named_fixtures
-    );
-    assert!(r.failures[0].command.iter().all(|&x| x == 0.0));
-    assert_eq!(r.final_q, s.initial_q, "a safe stop does not move the arm");
-    assert!(r.records.iter().all(|c| c.status == "INEQ_CONTRADICTION"));
+    assert!(!s.expect.infeasible);
+    assert_eq!(m.failed_cycles, 0, "{:?}", r.failures);
+    assert!(r.records.iter().all(|c| c.status == "OK"));
+    let z0 = r.records[0].tool[2];
+    for c in &r.records {
+        assert!(
+            (c.tool[2] - z0).abs() < 1e-6,
+            "z {} at t = {}",
+            c.tool[2],
+            c.t
+        );
+    }
 }
 
 #[test]
