@@ -10,6 +10,7 @@ use super::kernels::{axpy, gemv_acc, givens, norm2, orthogonalize};
 
 /// Column `col` of the column-major `m` (leading dimension w.len()) <- w / norm: a new orthonormal basis column
 /// from a Gram-Schmidt remainder and its norm.
+#[inline]
 pub(super) fn set_unit_column(m: &mut [f64], col: usize, w: &[f64], norm: f64) {
     let n = w.len();
     let inv = 1.0 / norm;

@@ -14,6 +14,7 @@ use crate::Solution;
 /// (0 for none) and the scale of R z and g: when chg is negligible, or, on a fixed active face (`same_face`),
 /// when the passes contract linearly at the rate rho = chg / prev_chg and the distance left to the limit, at
 /// most rho / (1 - rho) chg, is already negligible (the confirming pass is then skipped).
+#[inline]
 pub(super) fn passes_done(chg: f64, prev_chg: f64, scale: f64, same_face: bool) -> bool {
     if chg <= PASS_TOL * scale || chg == 0.0 {
         return true;
@@ -26,6 +27,7 @@ pub(super) fn passes_done(chg: f64, prev_chg: f64, scale: f64, same_face: bool) 
 }
 
 /// The weight eps of the Tikhonov term for R's largest column norm rmax (1 with no objective).
+#[inline]
 pub(super) fn tikhonov_eps(rmax: f64) -> f64 {
     if rmax == 0.0 {
         1.0

@@ -6,6 +6,7 @@ use super::kernels::gemv_acc;
 
 /// out = A z - b for the column-major A (b.len() rows, z.len() columns), by columns four per sweep: contiguous,
 /// vectorisable updates instead of one short dot per row.
+#[inline]
 pub(super) fn residuals(acol: &[f64], b: &[f64], z: &[f64], out: &mut [f64]) {
     for (r, bi) in out.iter_mut().zip(b) {
         *r = -bi;

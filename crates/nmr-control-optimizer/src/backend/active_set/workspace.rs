@@ -9,6 +9,7 @@ use super::tuning::Y_MIN_N;
 use crate::columns::{copy_col, copy_mat};
 use crate::{ProblemRef, Settings};
 
+#[inline]
 pub(super) fn grow(v: &mut Vec<f64>, len: usize) {
     if v.len() != len {
         v.resize(len, 0.0);
