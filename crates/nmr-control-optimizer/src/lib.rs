@@ -22,6 +22,7 @@
 mod backend;
 mod block;
 mod columns;
+mod dense;
 mod error;
 mod problem;
 mod problem_file;

@@ -3,10 +3,12 @@
 //! rotations on a drop; and the optimum on the active face that the factor gives.
 
 use super::ActiveSetSolver;
-use super::factor::{
-    reciprocals, rotate_columns, solve_upper, solve_upper_transpose, solve_upper_transpose_from,
+use crate::dense::rotations::givens;
+use crate::dense::rotations::rotate_columns;
+use crate::dense::simd::{axpy, gemv_acc, norm2, orthogonalize};
+use crate::dense::triangular::{
+    reciprocals, solve_upper, solve_upper_transpose, solve_upper_transpose_from,
 };
-use super::kernels::{axpy, gemv_acc, givens, norm2, orthogonalize};
 
 /// Column `col` of the column-major `m` (leading dimension w.len()) <- w / norm: a new orthonormal basis column
 /// from a Gram-Schmidt remainder and its norm.

@@ -3,9 +3,9 @@
 //! to the solution.
 
 use super::ActiveSetSolver;
-use super::kernels::norm2;
 use super::tuning::CERTIFICATE_ROUNDING;
 use crate::Solution;
+use crate::dense::simd::norm2;
 
 impl ActiveSetSolver {
     /// Whether the certificate for the violated constraint p (violation sp < 0 at x, rv holding

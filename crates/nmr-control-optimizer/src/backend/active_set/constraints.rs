@@ -2,8 +2,8 @@
 //! ([`ConstraintId`]), with its normal, right-hand side and norm.
 
 use super::ActiveSetSolver;
-use super::kernels::dot;
 use crate::Constraint;
+use crate::dense::simd::dot;
 
 impl ActiveSetSolver {
     pub(super) fn constraint_of(&self, id: usize) -> Constraint {

@@ -1,10 +1,10 @@
 //! Contradictory equalities: the least-squares compromise f' = E z* that replaces f (as LSEI's MODE 1).
 
 use super::ActiveSetSolver;
-use super::factor::householder_qr;
-use super::kernels::{dot, norm2};
 use super::tuning::TIKHONOV;
 use super::workspace::grow;
+use crate::dense::qr::householder_qr;
+use crate::dense::simd::{dot, norm2};
 
 impl ActiveSetSolver {
     /// Replaces fvec by E z*, z* a least-squares solution of E z = f (proximal passes on

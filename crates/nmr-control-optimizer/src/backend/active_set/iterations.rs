@@ -2,11 +2,11 @@
 //! dropping the active ones whose multipliers would turn negative, until none is violated, infeasibility is
 //! proven, or the iteration limit is reached.
 
-use super::factor::solve_upper;
-use super::kernels::{axpy, dot};
 use super::tuning::{STEPS_WITHOUT_REFRESH, Y_VIOLATED_DIV};
 use super::{ActiveSetSolver, Outcome};
 use crate::Solution;
+use crate::dense::simd::{axpy, dot};
+use crate::dense::triangular::solve_upper;
 
 impl ActiveSetSolver {
     /// The dual active-set iterations from a dual-feasible start (x optimal on the active set, u >= 0, just

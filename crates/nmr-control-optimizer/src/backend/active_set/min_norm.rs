@@ -3,9 +3,9 @@
 
 use super::ActiveSetSolver;
 use super::active_factor::set_unit_column;
-use super::kernels::{dot, gemv_acc, gemv_t, norm2, orthogonalize};
 use super::pricing::residuals;
 use super::tuning::{BROKEN_COORDS, PASS_TOL};
+use crate::dense::simd::{dot, gemv_acc, gemv_t, norm2, orthogonalize};
 
 impl ActiveSetSolver {
     /// The coordinates on the null basis V of every normal that binds at x: an orthonormal basis B of their span

@@ -2,9 +2,9 @@
 //! reflections, row-by-row rotations or the Gram matrix's Cholesky factor; and the objective at x.
 
 use super::ActiveSetSolver;
-use super::factor::{givens_qr, gram_cholesky, householder_qr, qr_costs, row_supports};
-use super::kernels::{dot, gemv_acc};
 use super::tuning::GRAM_MAX_COND;
+use crate::dense::qr::{givens_qr, gram_cholesky, householder_qr, qr_costs, row_supports};
+use crate::dense::simd::{dot, gemv_acc};
 
 impl ActiveSetSolver {
     /// R, g and the irreducible residual rss of [C | d] (in qr): from the Cholesky factor of its Gram matrix for

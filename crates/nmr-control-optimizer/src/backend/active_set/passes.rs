@@ -1,14 +1,13 @@
 //! The regularisation of a rank-deficient R and the proximal-point passes (step 2): the null basis V, the
 //! unconstrained optimum for a centre, the passes' loop and its stopping test, and the refinement on the face.
 
-use super::factor::{
-    null_space_trapezoid, null_space_upper, solve_upper, solve_upper_transpose, upper_times_acc,
-};
-use super::kernels::{LONG_COLUMNS, axpy, dot, gemv_acc, gemv_t, norm2};
 use super::pricing::residuals;
 use super::tuning::{MAX_PASSES, PASS_TOL, TIKHONOV};
 use super::{ActiveSetSolver, Outcome};
 use crate::Solution;
+use crate::dense::null_space::{null_space_trapezoid, null_space_upper};
+use crate::dense::simd::{LONG_COLUMNS, axpy, dot, gemv_acc, gemv_t, norm2};
+use crate::dense::triangular::{solve_upper, solve_upper_transpose, upper_times_acc};
 
 /// Whether the proximal passes are done, from the change chg of the last pass, prev_chg of the one before
 /// (0 for none) and the scale of R z and g: when chg is negligible, or, on a fixed active face (`same_face`),

@@ -2,7 +2,7 @@
 //! scale-invariant violation test.
 
 use super::ActiveSetSolver;
-use super::kernels::gemv_acc;
+use crate::dense::simd::gemv_acc;
 
 /// out = A z - b for the column-major A (b.len() rows, z.len() columns), by columns four per sweep: contiguous,
 /// vectorisable updates instead of one short dot per row.

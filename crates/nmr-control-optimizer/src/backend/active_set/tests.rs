@@ -1,8 +1,8 @@
 //! The solver as a whole: the choice of coordinates.
 
-use super::kernels::tests::data;
 use super::*;
 use crate::Problem;
+use crate::dense::simd::tests::data;
 use faer::{Col, Mat};
 
 /// A dense n-variable problem with 2n rows, c_rows rows of C, the objective's unconstrained optimum

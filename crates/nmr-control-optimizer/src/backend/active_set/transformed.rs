@@ -2,8 +2,8 @@
 //! and the way back to x.
 
 use super::ActiveSetSolver;
-use super::factor::{solve_upper, solve_upper_right};
 use super::pricing::residuals;
+use crate::dense::triangular::{solve_upper, solve_upper_right};
 
 impl ActiveSetSolver {
     /// The images M = A R_e^{-1} (once per solve) and b' = b - A x_unc (once per x_unc), then the iterations

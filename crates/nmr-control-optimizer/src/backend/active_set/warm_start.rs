@@ -2,8 +2,8 @@
 //! consistency), then the previous solve's active set.
 
 use super::ActiveSetSolver;
-use super::factor::solve_upper;
 use crate::Solution;
+use crate::dense::triangular::solve_upper;
 
 impl ActiveSetSolver {
     /// Adds the equalities and the warm constraints to an empty factor. Returns whether a dependent equality

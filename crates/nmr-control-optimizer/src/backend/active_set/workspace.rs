@@ -2,11 +2,12 @@
 //! only when a problem is larger than every earlier one), and the finiteness check of the factors.
 
 use super::ActiveSetSolver;
-use super::factor::{add_rows, add_tikhonov, reciprocals};
-use super::kernels::norm2;
 use super::passes::tikhonov_eps;
 use super::tuning::Y_MIN_N;
 use crate::columns::{copy_col, copy_mat};
+use crate::dense::rotations::{add_rows, add_tikhonov};
+use crate::dense::simd::norm2;
+use crate::dense::triangular::reciprocals;
 use crate::{ProblemRef, Settings};
 
 #[inline]
