@@ -6,7 +6,7 @@ use super::gram::gram_cholesky_body;
 use super::householder::householder_qr_sized;
 use super::rows::{givens_qr_body, row_supports_body};
 use super::*;
-use crate::dense::simd::tests::running_version;
+use crate::dense::simd::tests::{check_versions, fused_body};
 use crate::dense::test_support::data;
 
 /// Householder QR, the Gram path, the row supports and the row-by-row rotations: the dispatched version has the
@@ -24,16 +24,30 @@ fn dispatched_qr_matches_its_body_bit_for_bit() {
                     }
                 }
             }
-            let (mut h1, mut h2) = (c.clone(), c.clone());
-            householder_qr(&mut h1, m, n + 1, n);
-            // (The dispatched version has the bits of the body in the version that runs, `fused`.)
-            running_version!(householder_qr_sized(&mut h2, m, n + 1, n));
-            assert_eq!(h1, h2, "householder m={m} n={n}");
-            let (mut r1, mut r2) = (vec![0.0; n * n], vec![0.0; n * n]);
-            let (mut q1, mut q2) = (vec![0.0; n], vec![0.0; n]);
-            let a1 = gram_cholesky(&c, m, n, 1e12, &mut r1, &mut q1);
-            let a2 = gram_cholesky_body(&c, m, n, 1e12, &mut r2, &mut q2);
-            assert_eq!((a1, &r1, &q1), (a2, &r2, &q2), "gram m={m} n={n}");
+            check_versions(
+                &format!("householder m={m} n={n}"),
+                || {
+                    let mut h1 = c.clone();
+                    householder_qr(&mut h1, m, n + 1, n);
+                    h1
+                },
+                |fused| {
+                    let mut h2 = c.clone();
+                    fused_body!(fused, householder_qr_sized(&mut h2, m, n + 1, n));
+                    h2
+                },
+            );
+            check_versions(
+                &format!("gram m={m} n={n}"),
+                || {
+                    let (mut r, mut q) = (vec![0.0; n * n], vec![0.0; n]);
+                    (gram_cholesky(&c, m, n, 1e12, &mut r, &mut q), r, q)
+                },
+                |_| {
+                    let (mut r, mut q) = (vec![0.0; n * n], vec![0.0; n]);
+                    (gram_cholesky_body(&c, m, n, 1e12, &mut r, &mut q), r, q)
+                },
+            );
             let (mut f1, mut l1, mut f2, mut l2) = (vec![0; m], vec![0; m], vec![0; m], vec![0; m]);
             row_supports(&c, m, n, &mut f1, &mut l1);
             row_supports_body(&c, m, n, &mut f2, &mut l2);

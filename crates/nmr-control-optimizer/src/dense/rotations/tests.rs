@@ -2,6 +2,7 @@
 //! and the rotations themselves orthogonal.
 
 use super::*;
+use crate::dense::simd::tests::check_versions;
 use crate::dense::test_support::{data, upper};
 
 /// R with the rows rotated in one at a time, in order (the reference for `rotate_rows_in`'s order).
@@ -26,6 +27,19 @@ fn rows_added_by_rotations_match_their_body_and_the_gram_identity() {
         add_tikhonov(&mut e1, n, eps, &mut rows, &mut rt);
         add_tikhonov_body(&mut e2, n, eps, &mut rows, &mut rt);
         assert_eq!(e1, e2, "add_tikhonov n={n}");
+        check_versions(
+            &format!("add_tikhonov n={n}"),
+            || {
+                let mut e = rsq.clone();
+                add_tikhonov(&mut e, n, eps, &mut vec![0.0; n * n], &mut vec![0.0; n * n]);
+                e
+            },
+            |_| {
+                let mut e = rsq.clone();
+                add_tikhonov_body(&mut e, n, eps, &mut vec![0.0; n * n], &mut vec![0.0; n * n]);
+                e
+            },
+        );
         // The anti-diagonal order of a large R does the row-by-row order's rotations on the same operands:
         // the same bits as rotating the rows in one at a time.
         let e3 = rotated_one_by_one(
@@ -68,6 +82,37 @@ fn rows_added_by_rotations_match_their_body_and_the_gram_identity() {
             add_rows(&mut a1, n, &w, k, scale, &mut rows, &mut rt, &mut sv);
             add_rows_body(&mut a2, n, &w, k, scale, &mut rows, &mut rt, &mut sv);
             assert_eq!(a1, a2, "add_rows n={n}");
+            check_versions(
+                &format!("add_rows n={n}"),
+                || {
+                    let mut e = rsq.clone();
+                    add_rows(
+                        &mut e,
+                        n,
+                        &w,
+                        k,
+                        scale,
+                        &mut vec![0.0; n * n],
+                        &mut vec![0.0; n * n],
+                        &mut vec![0.0; n],
+                    );
+                    e
+                },
+                |_| {
+                    let mut e = rsq.clone();
+                    add_rows_body(
+                        &mut e,
+                        n,
+                        &w,
+                        k,
+                        scale,
+                        &mut vec![0.0; n * n],
+                        &mut vec![0.0; n * n],
+                        &mut vec![0.0; n],
+                    );
+                    e
+                },
+            );
             if n < BLOCKED_MIN {
                 // (A large R takes the rows in by reflections: the identity below is their test.)
                 let a3 = rotated_one_by_one(

@@ -11,22 +11,25 @@
 //! order is fixed by the source, not by the instruction set.
 //!
 //! **Wider vectors when the CPU has them.** [`simd_dispatch!`] compiles a kernel twice, for the baseline x86-64
-//! (SSE2, what a default release build targets) and with AVX2, and picks one at run time
-//! (`is_x86_feature_detected!`, a cached flag). Both versions do the same multiplications and additions in the
-//! same order, so they return bit-identical results (a test checks it).
+//! (SSE2, what a default release build targets) and with AVX2, and picks one at run time ([`version`], a cached
+//! flag). Both versions do the same multiplications and additions in the same order, so they return
+//! bit-identical results.
 //!
 //! **Fused multiply-adds in the hottest kernels.** The long vector kernels that dominate a large solve (the column
 //! updates of [`gemv_acc`], the dot products of [`gemv_t`], the triangular solves built on them, the Householder
 //! QR's long columns) have a third version, with AVX2 and FMA, that computes each `a * b + c` with one rounding
-//! ([`madd`]): the dense n = 40 solves took about 0.85-0.90x the time with it. It runs when the CPU has FMA (every
-//! x86-64 with AVX2 since 2013 does), so a solve's last bits then differ from the same solve on a CPU without it
-//! (they agree to rounding; FMA is the more accurate). Runs on one machine are always reproducible. The cargo
-//! feature `reproducible` turns the FMA version off, for bit-identical results on every x86-64 machine. ([`fused`]
-//! says which one runs.)
+//! ([`madd`]), which shortens a large solve noticeably. It runs when the CPU has FMA (every x86-64 with AVX2
+//! since 2013 does), so a solve's last bits then differ from the same solve on a CPU without it (they agree to
+//! rounding; FMA is the more accurate). Runs on one machine are always reproducible. The cargo feature
+//! `reproducible` turns the FMA version off, for bit-identical results on every x86-64 machine.
+//!
+//! **Every version tested in one build.** [`version`] says which version runs; in the crate's unit tests
+//! `with_version` forces one on the calling thread, so that each version is checked against the baseline (bit
+//! for bit) or against the portable fused reference (`f64::mul_add`) without a second build.
 
 /// Defines `pub fn $name` as a run-time choice between `$body` compiled for the baseline target and compiled
-/// with AVX2 (x86-64 only; elsewhere the baseline alone). `$body` must be `#[inline(always)]` so that it and the
-/// kernels it calls are generated inside each version.
+/// with AVX2 (x86-64 only; elsewhere the baseline alone), by [`version`]. `$body` must be `#[inline(always)]` so
+/// that it and the kernels it calls are generated inside each version.
 macro_rules! simd_dispatch {
     ($(#[$meta:meta])* pub fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $body:path) => {
         $(#[$meta])*
@@ -38,8 +41,8 @@ macro_rules! simd_dispatch {
                 fn wide($($arg: $ty),*) $(-> $ret)? {
                     $body($($arg),*)
                 }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the CPU was just checked to support AVX2, the only feature `wide` enables.
+                if $crate::dense::simd::version() != $crate::dense::simd::Version::Baseline {
+                    // SAFETY: `version` names AVX2 or more only on a CPU that supports it.
                     return unsafe { wide($($arg),*) };
                 }
             }
@@ -50,7 +53,8 @@ macro_rules! simd_dispatch {
 pub(crate) use simd_dispatch;
 
 /// [`simd_dispatch!`] for a kernel with a fused multiply-add version: `$body` is generic over `const FUSED:
-/// bool` ([`madd`]), and runs with `FUSED = true`, compiled with AVX2 and FMA, when [`fused`] says so.
+/// bool` ([`madd`]), and runs with `FUSED = true`, compiled with AVX2 and FMA, when [`version`] is
+/// [`Version::Fused`].
 macro_rules! simd_dispatch_fused {
     ($(#[$meta:meta])* pub fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $body:ident) => {
         $(#[$meta])*
@@ -66,13 +70,11 @@ macro_rules! simd_dispatch_fused {
                 fn wide($($arg: $ty),*) $(-> $ret)? {
                     $body::<false>($($arg),*)
                 }
-                if $crate::dense::simd::fused() {
-                    // SAFETY: `fused` has just checked that the CPU supports AVX2 and FMA.
-                    return unsafe { fused_tier($($arg),*) };
-                }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the CPU was just checked to support AVX2, the only feature `wide` enables.
-                    return unsafe { wide($($arg),*) };
+                match $crate::dense::simd::version() {
+                    // SAFETY: `version` names a version only on a CPU that supports its features.
+                    $crate::dense::simd::Version::Fused => return unsafe { fused_tier($($arg),*) },
+                    $crate::dense::simd::Version::Avx2 => return unsafe { wide($($arg),*) },
+                    $crate::dense::simd::Version::Baseline => {}
                 }
             }
             $body::<false>($($arg),*)
@@ -81,36 +83,99 @@ macro_rules! simd_dispatch_fused {
 }
 pub(crate) use simd_dispatch_fused;
 
-/// Whether the kernels with a fused version ([`simd_dispatch_fused!`]) run it: on x86-64 with AVX2 and FMA,
-/// unless the cargo feature `reproducible` is on. Detected once, then one load (it is asked on every call of
-/// such a kernel).
-#[inline]
-pub fn fused() -> bool {
-    use std::sync::atomic::{AtomicU8, Ordering};
-    /// 0: not yet detected, 1: no, 2: yes.
-    static FUSED: AtomicU8 = AtomicU8::new(0);
-    match FUSED.load(Ordering::Relaxed) {
-        2 => true,
-        1 => false,
-        _ => {
-            let yes = fused_detect();
-            FUSED.store(if yes { 2 } else { 1 }, Ordering::Relaxed);
-            yes
+/// The versions of the dispatched kernels ([`simd_dispatch!`], [`simd_dispatch_fused!`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Version {
+    /// Compiled for the baseline target (SSE2 on x86-64): a multiplication and an addition for each a * b + c.
+    Baseline,
+    /// The baseline's operations in the same order on AVX2's wider vectors: bit-identical to [`Version::Baseline`].
+    Avx2,
+    /// AVX2 with FMA: the kernels with a fused version round each a * b + c once ([`madd`]); the others run their
+    /// AVX2 version.
+    Fused,
+}
+
+impl Version {
+    /// Every version, in order of preference from the last.
+    pub const ALL: [Version; 3] = [Version::Baseline, Version::Avx2, Version::Fused];
+
+    /// Whether this CPU can run the version.
+    pub fn supported(self) -> bool {
+        match self {
+            Version::Baseline => true,
+            #[cfg(target_arch = "x86_64")]
+            Version::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Version::Fused => {
+                std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
         }
     }
 }
 
-/// [`fused`]'s detection.
+/// The version the dispatched kernels run: the best this CPU supports, except that the cargo feature
+/// `reproducible` excludes [`Version::Fused`]. Detected once, then one load (it is asked on every call of a
+/// dispatched kernel). In the crate's unit tests, [`with_version`] overrides it for the calling thread.
+#[inline]
+pub fn version() -> Version {
+    use std::sync::atomic::{AtomicU8, Ordering};
+    /// 0: not yet detected, else 1 + the index in [`Version::ALL`].
+    static DETECTED: AtomicU8 = AtomicU8::new(0);
+    #[cfg(test)]
+    if let Some(v) = FORCED.with(std::cell::Cell::get) {
+        return v;
+    }
+    match DETECTED.load(Ordering::Relaxed) {
+        3 => Version::Fused,
+        2 => Version::Avx2,
+        1 => Version::Baseline,
+        _ => {
+            let v = detect();
+            DETECTED.store(v as u8 + 1, Ordering::Relaxed);
+            v
+        }
+    }
+}
+
+/// Whether the kernels with a fused version run it ([`version`] is [`Version::Fused`]).
+#[inline]
+pub fn fused() -> bool {
+    version() == Version::Fused
+}
+
+/// [`version`]'s detection.
 #[cold]
-fn fused_detect() -> bool {
-    #[cfg(all(target_arch = "x86_64", not(feature = "reproducible")))]
-    {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+fn detect() -> Version {
+    if cfg!(not(feature = "reproducible")) && Version::Fused.supported() {
+        Version::Fused
+    } else if Version::Avx2.supported() {
+        Version::Avx2
+    } else {
+        Version::Baseline
     }
-    #[cfg(not(all(target_arch = "x86_64", not(feature = "reproducible"))))]
-    {
-        false
+}
+
+#[cfg(test)]
+thread_local! {
+    /// The version [`with_version`] has forced on this thread.
+    static FORCED: std::cell::Cell<Option<Version>> = const { std::cell::Cell::new(None) };
+}
+
+/// Runs `f` with every dispatched kernel called on this thread in version `v`; None (and `f` not run) when the
+/// CPU does not support `v`. For the tests, which check each version against the baseline or the portable fused
+/// reference in one build.
+#[cfg(test)]
+pub fn with_version<R>(v: Version, f: impl FnOnce() -> R) -> Option<R> {
+    if !v.supported() {
+        return None;
     }
+    let before = FORCED.with(|c| c.replace(Some(v)));
+    let out = f();
+    FORCED.with(|c| c.set(before));
+    Some(out)
 }
 
 /// a * b + c, with one rounding when FUSED (`f64::mul_add`: one instruction in a version compiled with FMA),
@@ -179,12 +244,13 @@ pub fn dot4_f<const FUSED: bool>(
 ) -> [f64; 4] {
     #[cfg(target_arch = "x86_64")]
     if FUSED && v.len() >= 2 * L && fused() {
-        // SAFETY: `fused` has just checked that the CPU supports AVX2 and FMA.
+        // SAFETY: `fused` names the fused version only on a CPU that supports AVX2 and FMA.
         return unsafe { dot4_fma(v, c0, c1, c2, c3) };
     }
     #[cfg(target_arch = "x86_64")]
-    if v.len() >= 2 * L && std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU was just checked to support AVX2, the only feature `dot4_avx2` enables.
+    if v.len() >= 2 * L && version() != Version::Baseline {
+        // SAFETY: `version` names AVX2 or more only on a CPU that supports it, the only feature `dot4_avx2`
+        // enables.
         return unsafe { dot4_avx2(v, c0, c1, c2, c3) };
     }
     dot4_lanes(v, c0, c1, c2, c3)
@@ -326,8 +392,9 @@ unsafe fn dot4_fma(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) ->
 #[inline(always)]
 pub fn gram_rows<const NC: usize>(c: &[f64], m: usize, a: &mut [[f64; 8]; 8]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU was just checked to support AVX2, the only feature `gram_rows_avx2` enables.
+    if version() != Version::Baseline {
+        // SAFETY: `version` names AVX2 or more only on a CPU that supports it, the only feature
+        // `gram_rows_avx2` enables.
         unsafe { gram_rows_avx2::<NC>(c, m, a) };
         return;
     }

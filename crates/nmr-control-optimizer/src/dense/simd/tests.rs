@@ -2,18 +2,41 @@
 
 use super::*;
 
-/// `$body::<true>(..)` or `$body::<false>(..)`: a fused-generic body in the version its dispatched kernel
-/// runs ([`fused`]), whose bits the dispatched kernel must have.
-macro_rules! running_version {
-    ($body:ident($($arg:expr),* $(,)?)) => {
-        if $crate::dense::simd::fused() {
+/// `$body::<true>(..)` when `$fused`, else `$body::<false>(..)`: a fused-generic body in portable code.
+macro_rules! fused_body {
+    ($fused:expr, $body:ident($($arg:expr),* $(,)?)) => {
+        if $fused {
             $body::<true>($($arg),*)
         } else {
             $body::<false>($($arg),*)
         }
     };
 }
-pub(crate) use running_version;
+pub(crate) use fused_body;
+
+/// Checks a dispatched kernel in every version this CPU supports, in this one build: `dispatched()` (the
+/// kernel, called in the version under test) must have the bits of `body(fused)`, the kernel's body called from
+/// portable code: with separate roundings and every inner dispatch on the baseline (what a CPU without AVX2
+/// computes) for [`Version::Baseline`] and [`Version::Avx2`], and with `f64::mul_add`'s single rounding (the
+/// portable fused reference) for [`Version::Fused`]. Returns the result of the version that runs by default.
+pub fn check_versions<T: PartialEq + std::fmt::Debug>(
+    what: &str,
+    mut dispatched: impl FnMut() -> T,
+    mut body: impl FnMut(bool) -> T,
+) -> T {
+    for v in Version::ALL {
+        let Some(got) = with_version(v, &mut dispatched) else {
+            continue;
+        };
+        let want = if v == Version::Fused {
+            with_version(Version::Fused, || body(true))
+        } else {
+            with_version(Version::Baseline, || body(false))
+        };
+        assert_eq!(Some(got), want, "{what} in version {v:?}");
+    }
+    dispatched()
+}
 
 /// Deterministic pseudo-random entries of mixed signs and magnitudes.
 pub fn data(len: usize, seed: u64) -> Vec<f64> {
@@ -85,10 +108,19 @@ fn dispatched_kernels_match_their_body_bit_for_bit() {
             let ld = n + 3;
             let a = data(ld * ncols, (n * 100 + ncols) as u64);
             let v = data(n, n as u64);
-            let (mut o1, mut o2) = (vec![0.0; ncols], vec![0.0; ncols]);
-            gemv_t(&a, ld, ncols, &v, &mut o1);
-            running_version!(gemv_t_body(&a, ld, ncols, &v, &mut o2));
-            assert_eq!(o1, o2, "gemv_t n={n} ncols={ncols}");
+            let o1 = check_versions(
+                &format!("gemv_t n={n} ncols={ncols}"),
+                || {
+                    let mut o1 = vec![0.0; ncols];
+                    gemv_t(&a, ld, ncols, &v, &mut o1);
+                    o1
+                },
+                |fused| {
+                    let mut o2 = vec![0.0; ncols];
+                    fused_body!(fused, gemv_t_body(&a, ld, ncols, &v, &mut o2));
+                    o2
+                },
+            );
             for (k, o) in o1.iter().enumerate() {
                 let plain: f64 = (0..n).map(|i| a[k * ld + i] * v[i]).sum();
                 assert!(
@@ -97,10 +129,19 @@ fn dispatched_kernels_match_their_body_bit_for_bit() {
                 );
             }
             let coef = data(ncols, 7);
-            let (mut y1, mut y2) = (v.clone(), v.clone());
-            gemv_acc(&a, ld, ncols, -0.5, &coef, &mut y1);
-            running_version!(gemv_acc_body(&a, ld, ncols, -0.5, &coef, &mut y2));
-            assert_eq!(y1, y2, "gemv_acc n={n} ncols={ncols}");
+            let y1 = check_versions(
+                &format!("gemv_acc n={n} ncols={ncols}"),
+                || {
+                    let mut y1 = v.clone();
+                    gemv_acc(&a, ld, ncols, -0.5, &coef, &mut y1);
+                    y1
+                },
+                |fused| {
+                    let mut y2 = v.clone();
+                    fused_body!(fused, gemv_acc_body(&a, ld, ncols, -0.5, &coef, &mut y2));
+                    y2
+                },
+            );
             for (i, y) in y1.iter().enumerate() {
                 let plain: f64 =
                     v[i] - 0.5 * (0..ncols).map(|k| coef[k] * a[k * ld + i]).sum::<f64>();
@@ -110,6 +151,36 @@ fn dispatched_kernels_match_their_body_bit_for_bit() {
                         .sum::<f64>();
                 assert!((y - plain).abs() <= 1e-14 * scale, "gemv_acc value");
             }
+        }
+    }
+}
+
+/// The switch reaches the kernels: on a CPU with FMA the fused version of a long column update rounds
+/// differently from the baseline on some input, and the AVX2 version never does.
+#[test]
+fn with_version_selects_the_kernels_version() {
+    assert!(Version::Baseline.supported());
+    let run = |v| {
+        with_version(v, || {
+            let (n, ncols) = (40, 8);
+            let a = data(n * ncols, 3);
+            let coef = data(ncols, 4);
+            let mut y = data(n, 5);
+            gemv_acc(&a, n, ncols, 0.75, &coef, &mut y);
+            y
+        })
+    };
+    let base = run(Version::Baseline).unwrap();
+    if let Some(wide) = run(Version::Avx2) {
+        assert_eq!(wide, base, "AVX2 has the baseline's bits");
+    }
+    if let Some(fused) = run(Version::Fused) {
+        assert_ne!(fused, base, "the fused version did not run");
+        for (f, b) in fused.iter().zip(&base) {
+            assert!(
+                (f - b).abs() <= 1e-12 * (1.0 + b.abs()),
+                "fused {f} against {b}"
+            );
         }
     }
 }

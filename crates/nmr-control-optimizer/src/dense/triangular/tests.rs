@@ -2,7 +2,7 @@
 //! its body.
 
 use super::*;
-use crate::dense::simd::tests::running_version;
+use crate::dense::simd::tests::{check_versions, fused_body};
 use crate::dense::test_support::{data, upper};
 
 /// R x = b, R^T y = b and M R = B: dispatched against the body bit for bit, with divisions and with stored
@@ -18,10 +18,19 @@ fn triangular_solves_match_their_body_and_solve() {
         reciprocals(&r, ld, n, &mut recip);
         let invs: [&[f64]; 2] = [&[], &recip];
         for inv in invs {
-            let (mut x1, mut x2) = (b.clone(), b.clone());
-            solve_upper(&r, ld, n, inv, &mut x1);
-            running_version!(solve_upper_body(&r, ld, n, inv, &mut x2));
-            assert_eq!(x1, x2, "solve_upper n={n}");
+            let x1 = check_versions(
+                &format!("solve_upper n={n}"),
+                || {
+                    let mut x1 = b.clone();
+                    solve_upper(&r, ld, n, inv, &mut x1);
+                    x1
+                },
+                |fused| {
+                    let mut x2 = b.clone();
+                    fused_body!(fused, solve_upper_body(&r, ld, n, inv, &mut x2));
+                    x2
+                },
+            );
             // And it solves: R x = b.
             for i in 0..n {
                 // (A random triangle is badly conditioned: the residual is small against |R| |x|.)
@@ -64,10 +73,19 @@ fn triangular_solves_match_their_body_and_solve() {
                     bm[j * rows + i] = 0.0;
                 }
             }
-            let (mut m1, mut m2) = (bm.clone(), bm.clone());
-            solve_upper_right(&r, ld, n, inv, &mut m1, rows);
-            running_version!(solve_upper_right_body(&r, ld, n, inv, &mut m2, rows));
-            assert_eq!(m1, m2, "solve_upper_right n={n} rows={rows}");
+            let m1 = check_versions(
+                &format!("solve_upper_right n={n} rows={rows}"),
+                || {
+                    let mut m1 = bm.clone();
+                    solve_upper_right(&r, ld, n, inv, &mut m1, rows);
+                    m1
+                },
+                |fused| {
+                    let mut m2 = bm.clone();
+                    fused_body!(fused, solve_upper_right_body(&r, ld, n, inv, &mut m2, rows));
+                    m2
+                },
+            );
             for i in 0..rows {
                 let mut y: Vec<f64> = (0..n).map(|j| bm[j * rows + i]).collect();
                 solve_upper_transpose(&r, ld, n, inv, &mut y);
