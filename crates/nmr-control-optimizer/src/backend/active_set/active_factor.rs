@@ -3,6 +3,7 @@
 //! rotations on a drop; and the optimum on the active face that the factor gives.
 
 use super::ActiveSetSolver;
+use super::tuning::NEGATIVE_MULTIPLIER;
 use crate::dense::rotations::givens;
 use crate::dense::rotations::rotate_columns;
 use crate::dense::simd::{axpy, gemv_acc, norm2, orthogonalize};
@@ -77,6 +78,8 @@ impl ActiveSetSolver {
         self.ra_inv[q] = 1.0 / self.d2;
         self.active.push(id);
         self.is_active[id] = true;
+        #[cfg(debug_assertions)]
+        self.check_factor();
     }
 
     /// Removes the active constraint at position l (its multiplier too), and with `keep_dv` carries fill_dv's
@@ -125,6 +128,8 @@ impl ActiveSetSolver {
             axpy(last, &self.qm[(q - 1) * n..q * n], &mut self.zy[..n]);
             self.d2 = norm2(&self.zy[..n]);
         }
+        #[cfg(debug_assertions)]
+        self.check_factor();
     }
 
     /// Removes the active constraint at position l (its multiplier too).
@@ -138,6 +143,7 @@ impl ActiveSetSolver {
         self.active.clear();
         self.u.clear();
         self.q_eq = 0;
+        self.x_on_face = false;
     }
 
     /// Whether the normal of constraint id lies in the span of the active normals, judged in the original
@@ -171,6 +177,7 @@ impl ActiveSetSolver {
         let n = self.n;
         let q = self.active.len();
         self.x_stale = false;
+        self.x_on_face = true;
         if q == 0 {
             self.x[..n].copy_from_slice(&self.xunc[..n]);
             if self.y_eligible {
@@ -220,7 +227,7 @@ impl ActiveSetSolver {
             let mut l = usize::MAX;
             let umax = self.u[..q].iter().fold(0.0f64, |m, v| m.max(v.abs()));
             for j in self.q_eq..q {
-                if self.u[j] < -1e-14 * umax && self.u[j] < worst {
+                if self.u[j] < -NEGATIVE_MULTIPLIER * umax && self.u[j] < worst {
                     worst = self.u[j];
                     l = j;
                 }

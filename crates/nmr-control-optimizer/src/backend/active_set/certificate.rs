@@ -3,7 +3,7 @@
 //! to the solution.
 
 use super::ActiveSetSolver;
-use super::tuning::CERTIFICATE_ROUNDING;
+use super::tuning::{CERTIFICATE_MEMBER, CERTIFICATE_ROUNDING};
 use crate::Solution;
 use crate::dense::simd::norm2;
 
@@ -50,7 +50,7 @@ impl ActiveSetSolver {
         let q = self.active.len();
         let rmax = self.rv[..q].iter().fold(1.0f64, |m, v| m.max(v.abs()));
         for j in 0..q {
-            if self.rv[j].abs() > 1e-12 * rmax {
+            if self.rv[j].abs() > CERTIFICATE_MEMBER * rmax {
                 out.conflicting.push(self.constraint_of(self.active[j]));
             }
         }

@@ -1,7 +1,7 @@
 //! Contradictory equalities: the least-squares compromise f' = E z* that replaces f (as LSEI's MODE 1).
 
 use super::ActiveSetSolver;
-use super::tuning::TIKHONOV;
+use super::tuning::{COMPROMISE_PASSES, COMPROMISE_STEP_TOL, TIKHONOV};
 use super::workspace::grow;
 use crate::dense::qr::householder_qr;
 use crate::dense::simd::{dot, norm2};
@@ -19,7 +19,7 @@ impl ActiveSetSolver {
         }
         let se = (TIKHONOV.sqrt()) * emax.max(f64::MIN_POSITIVE);
         self.zk[..n].fill(0.0);
-        for _ in 0..20 {
+        for _ in 0..COMPROMISE_PASSES {
             // [E | f - E zk; se I | 0]
             self.lsq.fill(0.0);
             for i in 0..me {
@@ -49,7 +49,7 @@ impl ActiveSetSolver {
             for j in 0..n {
                 self.zk[j] += self.tmp[j];
             }
-            if step <= 1e-15 * norm2(&self.zk[..n]) {
+            if step <= COMPROMISE_STEP_TOL * norm2(&self.zk[..n]) {
                 break;
             }
         }

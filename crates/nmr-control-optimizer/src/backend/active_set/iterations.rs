@@ -2,7 +2,7 @@
 //! dropping the active ones whose multipliers would turn negative, until none is violated, infeasibility is
 //! proven, or the iteration limit is reached.
 
-use super::tuning::{STEPS_WITHOUT_REFRESH, Y_VIOLATED_DIV};
+use super::tuning::{NEGLIGIBLE_MOVE, STEPS_WITHOUT_REFRESH, Y_VIOLATED_DIV};
 use super::{ActiveSetSolver, Outcome};
 use crate::Solution;
 use crate::dense::simd::{axpy, dot};
@@ -55,7 +55,7 @@ impl ActiveSetSolver {
                     for (a, b) in self.x[..n].iter().zip(&self.tmp2[..n]) {
                         d2 += (a - b) * (a - b);
                     }
-                    if d2.sqrt() <= 0.01 * self.feas_tol {
+                    if d2.sqrt() <= NEGLIGIBLE_MOVE * self.feas_tol {
                         break 'run Outcome::Optimal;
                     }
                 }

@@ -4,7 +4,7 @@
 use super::ActiveSetSolver;
 use super::active_factor::set_unit_column;
 use super::pricing::residuals;
-use super::tuning::{BROKEN_COORDS, PASS_TOL};
+use super::tuning::{BINDING_PREFILTER, BROKEN_COORDS, NEGLIGIBLE_MOVE, PASS_TOL};
 use crate::dense::simd::{dot, gemv_acc, gemv_t, norm2, orthogonalize};
 
 impl ActiveSetSolver {
@@ -27,7 +27,7 @@ impl ActiveSetSolver {
             // larger norm that binds is left to the polish's own check.)
             let s = self.ares[i];
             if !self.is_active[i]
-                && s <= 1e4 * tol * (1.0 + self.bvec[i].abs())
+                && s <= BINDING_PREFILTER * tol * (1.0 + self.bvec[i].abs())
                 && s <= tol * (self.a_row_norm(i) + self.bvec[i].abs())
             {
                 self.add_null_coords(i, self.dep_tol, &mut kb, &mut w);
@@ -175,7 +175,7 @@ impl ActiveSetSolver {
         // Nothing to remove (the passes already converged to the minimum-norm point): keep x without the
         // checks below. (Not "the projection is no shorter": a null-space error of 2e-7 on an x of norm 7.8
         // shortens it by 3e-15, within the rounding of the norms, and was kept.)
-        if moved <= 0.01 * self.feas_tol {
+        if moved <= NEGLIGIBLE_MOVE * self.feas_tol {
             return false;
         }
         // Same objective: ||R (x - x_mn)|| negligible against ||R x|| and ||g|| (the passes' own test, with

@@ -77,6 +77,8 @@ mod active_factor;
 mod certificate;
 mod constraints;
 mod equalities;
+#[cfg(debug_assertions)]
+mod invariants;
 mod iterations;
 mod min_norm;
 mod objective;
@@ -212,6 +214,12 @@ pub struct ActiveSetSolver {
     /// was within its own rounding error (`certificate_significant`); valid while `iterations == accepted_at`.
     accepted: Vec<usize>,
     accepted_at: usize,
+    /// Whether x is the optimum on the active face, or was moved from it by steps that keep the active
+    /// constraints tight (the invariant check tests them then).
+    x_on_face: bool,
+    /// The invariant check's scratch (2n; `invariants`).
+    #[cfg(debug_assertions)]
+    check: Vec<f64>,
 }
 
 impl ActiveSetSolver {

@@ -2,7 +2,7 @@
 //! reflections, row-by-row rotations or the Gram matrix's Cholesky factor; and the objective at x.
 
 use super::ActiveSetSolver;
-use super::tuning::GRAM_MAX_COND;
+use super::tuning::{GRAM_MAX_COND, SHORT_COLUMNS};
 use crate::dense::qr::{givens_qr, gram_cholesky, householder_qr, qr_costs, row_supports};
 use crate::dense::simd::{dot, gemv_acc};
 
@@ -77,7 +77,7 @@ impl ActiveSetSolver {
         for (r, g) in res.iter_mut().zip(&self.g[..k]) {
             *r = -g;
         }
-        if n < 8 {
+        if n < SHORT_COLUMNS {
             // Short columns: plain loops beat the blocked sweeps' set-up.
             for j in 0..n {
                 let xj = self.x[j];

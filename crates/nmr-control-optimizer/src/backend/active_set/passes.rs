@@ -2,7 +2,9 @@
 //! unconstrained optimum for a centre, the passes' loop and its stopping test, and the refinement on the face.
 
 use super::pricing::residuals;
-use super::tuning::{MAX_PASSES, PASS_TOL, TIKHONOV};
+use super::tuning::{
+    MAX_PASSES, NEGLIGIBLE_MOVE, PASS_MAX_RATE, PASS_TOL, ROWS_PER_PASS, TIKHONOV,
+};
 use super::{ActiveSetSolver, Outcome};
 use crate::Solution;
 use crate::dense::null_space::{null_space_trapezoid, null_space_upper};
@@ -22,7 +24,7 @@ pub(super) fn passes_done(chg: f64, prev_chg: f64, scale: f64, same_face: bool) 
         return false;
     }
     let rho = chg / prev_chg;
-    rho < 0.5 && chg * rho / (1.0 - rho) <= PASS_TOL * scale
+    rho < PASS_MAX_RATE && chg * rho / (1.0 - rho) <= PASS_TOL * scale
 }
 
 /// The weight eps of the Tikhonov term for R's largest column norm rmax (1 with no objective).
@@ -66,7 +68,7 @@ impl ActiveSetSolver {
             // residual is eps V V^T x) once x has no null-space component that the active normals reach: the
             // rest of V^T x is rounding in directions the objective and the active constraints ignore, which
             // the polish projects away.
-            if self.k_null > 0 && !self.null_coupled_exceeds(0.01 * self.feas_tol) {
+            if self.k_null > 0 && !self.null_coupled_exceeds(NEGLIGIBLE_MOVE * self.feas_tol) {
                 break;
             }
             let (chg, scale) = self.pass_change();
@@ -210,7 +212,7 @@ impl ActiveSetSolver {
         }
         let ma = self.ma;
         // Many active rows: A's rows by one column-major pass, not one strided dot product each.
-        let by_pass = 4 * q >= ma;
+        let by_pass = ROWS_PER_PASS * q >= ma;
         if by_pass {
             residuals(
                 &self.acol,

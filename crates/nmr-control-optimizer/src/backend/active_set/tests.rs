@@ -62,3 +62,40 @@ fn transformed_coordinates_are_taken_when_they_pay() {
     let (s, out) = solve(&p);
     assert!(!s.m_ready && out.iterations > 3, "n=12 is below Y_MIN_N");
 }
+
+/// The tests run with debug assertions, so every add and drop of every solve they make checks the active
+/// factor's invariants (`invariants`).
+#[test]
+fn the_tests_check_the_factor_invariants() {
+    assert!(
+        cfg!(debug_assertions),
+        "the test profile must keep debug assertions on"
+    );
+}
+
+/// The invariant check accepts the solver's own factor and catches a basis column that is no longer unit.
+#[cfg(debug_assertions)]
+#[test]
+#[should_panic(expected = "Q^T Q - I")]
+fn the_invariant_check_catches_a_basis_that_is_not_orthonormal() {
+    let (mut s, out) = solve(&dense(12, 12, 3));
+    assert!(!out.active_set.is_empty());
+    s.check_factor();
+    let n = s.n;
+    for v in &mut s.qm[..n] {
+        *v *= 1.001;
+    }
+    s.check_factor();
+}
+
+/// ... and a triangle R_act that no longer reproduces the images of the active normals.
+#[cfg(debug_assertions)]
+#[test]
+#[should_panic(expected = "Q R_act")]
+fn the_invariant_check_catches_a_wrong_triangle() {
+    let (mut s, out) = solve(&dense(12, 12, 3));
+    assert!(out.active_set.len() >= 2);
+    s.check_factor();
+    s.ra[s.n] += 1e-3 * s.ra[s.n + 1].abs().max(1.0);
+    s.check_factor();
+}

@@ -119,6 +119,8 @@ impl ActiveSetSolver {
         grow(&mut self.ym, ma * n);
         grow(&mut self.bp, ma);
         grow(&mut self.yv, n.max(1));
+        #[cfg(debug_assertions)]
+        grow(&mut self.check, 2 * n.max(1));
         self.m_ready = false;
         self.ymode = false;
         self.x_stale = false;

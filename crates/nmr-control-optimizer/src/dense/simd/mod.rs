@@ -97,6 +97,7 @@ pub enum Version {
 
 impl Version {
     /// Every version, in order of preference from the last.
+    #[cfg(test)]
     pub const ALL: [Version; 3] = [Version::Baseline, Version::Avx2, Version::Fused];
 
     /// Whether this CPU can run the version.
