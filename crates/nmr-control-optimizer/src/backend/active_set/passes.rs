@@ -118,7 +118,7 @@ impl ActiveSetSolver {
         let n = self.n;
         if n < LONG_COLUMNS {
             // Short rows: both products in one walk of R's rows costs less than two column passes and their
-            // set-up (n = 7: 672 instructions against 1 037).
+            // set-up.
             let (mut num, mut rx) = (0.0, 0.0);
             for i in 0..n {
                 let (mut a, mut b) = (0.0, 0.0);
@@ -132,8 +132,8 @@ impl ActiveSetSolver {
             }
             return (num.sqrt(), rx.sqrt().max(norm2(&self.g[..n])));
         }
-        // Long rows: by contiguous column updates (n = 40: 2 000 instructions against 15 000 for the walk
-        // with stride n). (zv and tmp2 are free here: after the iterations, and in the polish's
+        // Long rows: by contiguous column updates, far cheaper than a walk with stride n. (zv and tmp2 are
+        // free here: after the iterations, and in the polish's
         // project_once, which holds tmp.)
         for ((d, x), z) in self.zv[..n].iter_mut().zip(&self.x[..n]).zip(&self.zk[..n]) {
             *d = x - z;
@@ -156,9 +156,8 @@ impl ActiveSetSolver {
     /// H_e dx = eps V V^T x0 + N du and N^T dx = 0: with h = R_e^{-T} eps V V^T x0, dx = R_e^{-1} (I - Q Q^T) h
     /// and du = -R_act^{-1} Q^T h. That is two triangular solves with R_e and two passes over Q in place of the
     /// full pass's new unconstrained optimum and face solve (its scan stays). Uses zv, rv and tmp2.
-    /// (Kept out of `run`, which every solve runs: with it inlined there the full-rank n = 7 problems took
-    /// 1.04-1.06x the time. This alone left them at 1.035-1.058x; with eps recomputed rather than kept in a
-    /// field of its own as well, a noisy 5-round run put them at 0.97-1.02x.)
+    /// (Kept out of `run`, which every solve runs: inlined there, its code slows the small full-rank problems
+    /// that never reach it.)
     #[inline(never)]
     pub(super) fn next_pass_on_the_face(&mut self, prev_chg: f64) -> bool {
         let (n, k, q) = (self.n, self.k_null, self.active.len());
@@ -247,8 +246,8 @@ impl ActiveSetSolver {
     /// An orthonormal basis of the null space of R into vnull (n x k); returns k. A row of R within
     /// rank_tolerance max ||R e_j|| of the span of the rows before it is dependent ([`null_space_upper`]). R's
     /// pivots are no shortcut: the QR has no pivoting, and after a dependent column the next pivot can be
-    /// small although its column is independent (all three singular-arm problems of the development set have
-    /// 3-4 small pivots for a null space of 2).
+    /// small although its column is independent (a singular arm shows more small pivots than its null space
+    /// has dimensions).
     #[inline(never)]
     pub(super) fn null_basis(&mut self) -> usize {
         let (n, mc) = (self.n, self.mc);

@@ -10,8 +10,8 @@ impl ActiveSetSolver {
     /// go on in y = R_e (x - x_unc), which solve_eqp has just left in yv. There a scan is M y - b' (the same
     /// cost as A x - b), an image m_i = R_e^{-T} a_i is row i of M, and a step is y += t zy: the two
     /// triangular solves of an iteration in x (m_i and the step direction R_e^{-1} zy) are gone.
-    /// (Not inlined: it runs once per solve at most, and inside `iterate` its code moved the small problems'
-    /// loop: with it inlined, robot_arm7_iiwa_3 and infeasible_planes_0 took 1.03-1.04x the time.)
+    /// (Not inlined: it runs once per solve at most, and inlined in `iterate` its code slows the small
+    /// problems' loop.)
     #[inline(never)]
     pub(super) fn enter_y_space(&mut self) {
         let (n, ma) = (self.n, self.ma);

@@ -108,8 +108,7 @@ fn null_space_upper_body<const LONG: bool>(
 /// from `live` on are zero and whose leading live x live triangle R1 has every pivot above `tol`: the common
 /// case of a C with fewer rows than columns. Then R = [R1 R2; 0 0] has the null space spanned by the columns
 /// of [-R1^{-1} R2; I], k = n - live back substitutions with R1 and a Gram-Schmidt orthonormalisation,
-/// instead of [`null_space_upper`]'s reflections of all of R's rows (at 30 x 40: 133 000 instructions against
-/// 38 000, the orthonormalisation included). Each column's substitution is backward stable, so R v is at rounding level against
+/// instead of [`null_space_upper`]'s reflections of all of R's rows, several times cheaper. Each column's substitution is backward stable, so R v is at rounding level against
 /// |R1| |v| as for the reflections, whatever R1's conditioning. Into `v` (n x k, column-major); `coef` and
 /// `scratch` (k) are work. Returns k, or None when R is not of that shape, or when a column of
 /// [-R1^{-1} R2; I] is so long (R1 ill-conditioned) that its orthonormalisation would lose digits: the

@@ -16,19 +16,18 @@ const GRAM_MIN_PIVOT: f64 = f64::MIN_POSITIVE / f64::EPSILON;
 /// the diagonal, and g are then scratch).
 ///
 /// Why by hand, and why not always: for an arm's 13 x 7 C the Gram matrix is thirteen outer products of C's
-/// rows in registers ([`gram_rows`]) and its factor about 140 multiply-adds on a small array: 2 064
-/// instructions against 3 415 for the Householder sweeps and the row supports they are chosen by, and a much
-/// shorter chain of dependent operations (the QR waits on a norm, a root and a division per column before it
+/// rows in registers ([`gram_rows`]) and its factor about 140 multiply-adds on a small array: fewer
+/// instructions than the Householder sweeps and the row supports they are chosen by, and a much shorter chain of dependent operations (the QR waits on a norm, a root and a division per column before it
 /// can touch the next). The price is accuracy: the Gram matrix is C^T C rounded, so R carries relative errors
-/// near eps kappa(C)^2 where a QR has eps kappa(C). At kappa(C) = 1e3 that is 2.2e-10, the hard set's own
-/// tolerance for that kappa (1000 eps kappa); the arms of the development set have kappa(C) = 9..131.
+/// near eps kappa(C)^2 where a QR has eps kappa(C). At kappa(C) = 1e3 that is about 2e-10, within the
+/// tolerance of 1000 eps kappa that a QR's answer meets at that conditioning; a 7-joint arm's C is far better
+/// conditioned.
 /// Anything worse conditioned, rank-deficient or larger goes to the QR.
 ///
 /// The bound is the comparison matrix's: with M(R)_ii = |R_ii| and M(R)_ij = -|R_ij|, |R^{-1}| <= M(R)^{-1}
 /// entry by entry, so kappa_inf(R) <= ||R||_inf ||M(R)^{-1} e||_inf, one back substitution. It is not a bound
-/// on kappa_2 (that can be up to n times kappa_inf), but it lies above kappa_2 on every full-rank problem of the
-/// development and hard sets with m >= n and n <= 16 (the arms: bounds 23..514 for kappa_2 9..131; kappa_2 =
-/// 6e4 gives 1e5).
+/// on kappa_2 (that can be up to n times kappa_inf), but in practice it lies above kappa_2 for the small
+/// full-rank C this path takes, by a factor of a few.
 #[inline(always)]
 pub(super) fn gram_cholesky_body(
     c: &[f64],

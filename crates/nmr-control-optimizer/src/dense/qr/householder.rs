@@ -102,7 +102,7 @@ fn householder_qr_body<const LONG: bool, const FUSED: bool>(
 
 /// c_k <- c_k - t_k v for four columns. A function of its own so that its slices arrive as distinct
 /// arguments: written inline, where v and the c_k are all cut from one matrix, the compiler could not tell
-/// that they do not overlap and tested it at run time (about 80 instructions per call at n = 40).
+/// that they do not overlap and tested it at run time on every call.
 #[inline(always)]
 fn sub_scaled4<const FUSED: bool>(
     v: &[f64],

@@ -144,8 +144,7 @@ fn transpose_upper_from(rt: &[f64], n: usize, r: &mut [f64]) {
 /// R_j,(j+1..) + sum_l B_lj B_l,(j+1..), then R_j,(j+1..) -= t v_0 s and B_l,(j+1..) -= t B_lj s: 2 (count + 1)
 /// vector updates along the rows, on R's transpose `rt` and the row-major B. Against rotating the rows in
 /// (count rotations per pivot, each with a root and a division the next one waits on), the same work is long
-/// independent vector operations: timed inside a cold solve, 6.9 -> 3.4 us at n = 40 with 10 rows (random_max_1) and
-/// 12.3 -> 6.3 us with 20 (random_max_2); 90 000 -> 57 000 instructions on the first.
+/// independent vector operations, about twice as fast for a large R.
 #[inline(always)]
 fn reflect_rows_in(
     r: &mut [f64],
@@ -229,8 +228,8 @@ fn reflect_rows_in(
 /// done first. Taken row after row, every rotation waits on the one before it (a root and a division in
 /// each), and the next row's independent ones lie too far ahead for the processor to start them. So a large
 /// R goes by anti-diagonals k + l = d instead, whose rotations are independent: the same rotations on the same
-/// operands in an order that respects those dependencies, hence the same bits. At n = 40 with 10 rows
-/// (random_max_1) that took 7.9 -> 5.9 us, for about 22 000 more instructions of loop overhead.
+/// operands in an order that respects those dependencies, hence the same bits, and faster for a large R
+/// despite the extra loop overhead.
 #[inline(always)]
 fn rotate_rows_in(
     r: &mut [f64],

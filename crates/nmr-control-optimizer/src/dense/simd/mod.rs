@@ -227,8 +227,7 @@ pub fn dot(x: &[f64], y: &[f64]) -> f64 {
 ///
 /// From 8 entries on, on a CPU with AVX2, this runs [`dot4_avx2`], written with explicit vector instructions:
 /// left to itself the compiler vectorises [`dot4_lanes`] across the four sums instead of along the lanes, with a
-/// transpose of every loaded block (38 instructions per block of four rows in `gemv_t`'s loop, against 12 with
-/// `dot4_avx2`).
+/// transpose of every loaded block, about three times the instructions of `dot4_avx2`.
 #[inline(always)]
 pub fn dot4(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> [f64; 4] {
     dot4_f::<false>(v, c0, c1, c2, c3)
