@@ -2,8 +2,8 @@
 //! active normals N (step 3 of the method), grown by Gram-Schmidt on an add and kept triangular by plane
 //! rotations on a drop; and the optimum on the active face that the factor gives.
 
-use super::ActiveSetSolver;
 use super::tuning::NEGATIVE_MULTIPLIER;
+use super::{ActiveSetSolver, Coords};
 use crate::dense::rotations::givens;
 use crate::dense::rotations::rotate_columns;
 use crate::dense::simd::{axpy, gemv_acc, norm2, orthogonalize};
@@ -176,7 +176,9 @@ impl ActiveSetSolver {
     pub(super) fn solve_eqp(&mut self) {
         let n = self.n;
         let q = self.active.len();
-        self.x_stale = false;
+        if self.coords == Coords::YAhead {
+            self.coords = Coords::Y;
+        }
         self.x_on_face = true;
         if q == 0 {
             self.x[..n].copy_from_slice(&self.xunc[..n]);

@@ -11,7 +11,7 @@
 //! wrong column or a lost rotation, which break the identities at the size of the entries. Non-finite data,
 //! which the solve reports as an error, is not checked.
 
-use super::ActiveSetSolver;
+use super::{ActiveSetSolver, Coords};
 use crate::dense::simd::{dot, norm2};
 use crate::dense::triangular::solve_upper_transpose;
 
@@ -77,7 +77,7 @@ impl ActiveSetSolver {
             );
         }
         self.check = w;
-        if self.x_on_face && !self.x_stale {
+        if self.x_on_face && self.coords != Coords::YAhead {
             let scale_x = norm2(&self.x[..n]) + norm2(&self.xunc[..n]);
             for &id in &self.active {
                 let (r, rhs) = (self.ndot(id, &self.x), self.rhs(id));

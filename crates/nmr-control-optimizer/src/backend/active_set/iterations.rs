@@ -3,7 +3,7 @@
 //! proven, or the iteration limit is reached.
 
 use super::tuning::{NEGLIGIBLE_MOVE, STEPS_WITHOUT_REFRESH, Y_VIOLATED_DIV};
-use super::{ActiveSetSolver, Outcome};
+use super::{ActiveSetSolver, Coords, Outcome};
 use crate::Solution;
 use crate::dense::simd::{axpy, dot};
 use crate::dense::triangular::solve_upper;
@@ -31,12 +31,12 @@ impl ActiveSetSolver {
                 }
             }
             let Some((p, mut sp)) = found else {
-                if self.ymode {
+                if self.coords != Coords::X {
                     // The scan in y priced M y - b', whose rounding R_e's conditioning amplifies (1e5 and more
                     // with a Tikhonov term): the verdict is taken on A x - b, in x, where the iterations go on
                     // if a row is still violated there.
                     self.sync_x();
-                    self.ymode = false;
+                    self.coords = Coords::X;
                     continue;
                 }
                 if self.iterations - refreshed_at <= STEPS_WITHOUT_REFRESH {
@@ -128,9 +128,9 @@ impl ActiveSetSolver {
                     self.iterations += 1;
                     continue;
                 }
-                if self.ymode {
+                if self.coords != Coords::X {
                     axpy(t, &self.zy[..n], &mut self.yv[..n]);
-                    self.x_stale = true;
+                    self.coords = Coords::YAhead;
                 } else {
                     // The primal step direction z = R_e^{-1} zy.
                     self.zv[..n].copy_from_slice(&self.zy[..n]);
@@ -147,7 +147,7 @@ impl ActiveSetSolver {
                 self.drop_from_factor_keeping(l, true);
                 dv_current = true;
                 self.iterations += 1;
-                sp = if self.ymode && p < self.ma {
+                sp = if self.coords != Coords::X && p < self.ma {
                     // (mv holds m_p: fill_dv(p) above.)
                     dot(&self.mv[..n], &self.yv[..n]) - self.bp[p]
                 } else {
@@ -161,7 +161,7 @@ impl ActiveSetSolver {
             }
         };
         self.sync_x();
-        self.ymode = false;
+        self.coords = Coords::X;
         outcome
     }
 }

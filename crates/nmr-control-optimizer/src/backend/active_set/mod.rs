@@ -101,6 +101,18 @@ enum Outcome {
     IterationLimit,
 }
 
+/// The coordinates the iterations run in (`transformed`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+enum Coords {
+    /// In x (the usual case).
+    #[default]
+    X,
+    /// In y = R_e (x - x_unc), with x still current (no step in y since x was computed).
+    Y,
+    /// In y, with x behind y after steps in y: `sync_x` brings it up to date.
+    YAhead,
+}
+
 /// The active-set solver's workspace and warm start.
 #[derive(Debug, Default)]
 pub struct ActiveSetSolver {
@@ -169,14 +181,13 @@ pub struct ActiveSetSolver {
     /// The iterations in transformed coordinates (`enter_y_space`): the images M = A R_e^{-1} of A's rows
     /// (ma x n, column-major; `m_ready` once computed in a solve), b' = b - A x_unc, and the point
     /// y = R_e (x - x_unc), so that A x - b = M y - b' and a step moves y along the remainder zy itself.
-    /// `ymode` while the iterations run on y, `x_stale` while x lags behind it; `y_eligible`: the problem
+    /// `coords`: which of x and y the iterations run on; `y_eligible`: the problem
     /// qualifies (at least Y_MIN_N variables, no finite bounds, whose scan needs x).
     ym: Vec<f64>,
     bp: Vec<f64>,
     yv: Vec<f64>,
     m_ready: bool,
-    ymode: bool,
-    x_stale: bool,
+    coords: Coords,
     y_eligible: bool,
     /// Whether any variable has a finite bound (else the scan skips them).
     has_bounds: bool,

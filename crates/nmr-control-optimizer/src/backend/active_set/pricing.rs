@@ -1,7 +1,7 @@
 //! Pricing: the scan of A x - b (or M y - b') and the bounds for the most violated constraint, by the
 //! scale-invariant violation test.
 
-use super::ActiveSetSolver;
+use super::{ActiveSetSolver, Coords};
 use crate::dense::simd::gemv_acc;
 
 /// out = A z - b for the column-major A (b.len() rows, z.len() columns), by columns four per sweep: contiguous,
@@ -48,7 +48,7 @@ impl ActiveSetSolver {
         let (n, ma) = (self.n, self.ma);
         let mut best = None;
         let mut worst = 0.0;
-        if self.ymode {
+        if self.coords != Coords::X {
             residuals(
                 &self.ym[..ma * n],
                 &self.bp[..ma],

@@ -39,7 +39,7 @@ fn transformed_coordinates_are_taken_when_they_pay() {
         let p = dense(n, c_rows, n as u64);
         let (s, y) = solve(&p);
         assert!(s.m_ready, "n={n}: the images M were not formed");
-        assert!(!s.ymode && !s.x_stale, "n={n}: left in y");
+        assert_eq!(s.coords, Coords::X, "n={n}: left in y");
         assert_eq!(y.status, Status::Optimal);
         assert!(y.iterations > n / 2, "n={n}: {} iterations", y.iterations);
         let lower = Col::from_fn(n, |j| if j == 1 { -1e300 } else { f64::NEG_INFINITY });

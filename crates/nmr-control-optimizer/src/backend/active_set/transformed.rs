@@ -1,8 +1,8 @@
 //! The iterations in transformed coordinates y = R_e (x - x_unc) (end of step 3): the images M = A R_e^{-1}
 //! and the way back to x.
 
-use super::ActiveSetSolver;
 use super::pricing::residuals;
+use super::{ActiveSetSolver, Coords};
 use crate::dense::triangular::{solve_upper, solve_upper_right};
 
 impl ActiveSetSolver {
@@ -36,12 +36,12 @@ impl ActiveSetSolver {
         for v in &mut self.bp[..ma] {
             *v = -*v;
         }
-        self.ymode = true;
+        self.coords = Coords::Y;
     }
 
     /// x = x_unc + R_e^{-1} y after steps in y.
     pub(super) fn sync_x(&mut self) {
-        if !self.x_stale {
+        if self.coords != Coords::YAhead {
             return;
         }
         let n = self.n;
@@ -54,6 +54,6 @@ impl ActiveSetSolver {
         {
             *x = xu + w;
         }
-        self.x_stale = false;
+        self.coords = Coords::Y;
     }
 }

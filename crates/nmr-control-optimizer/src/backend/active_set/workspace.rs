@@ -1,9 +1,9 @@
 //! The workspace's set-up for one solve: the problem's data copied, C factored, the buffers sized (growing
 //! only when a problem is larger than every earlier one), and the finiteness check of the factors.
 
-use super::ActiveSetSolver;
 use super::passes::tikhonov_eps;
 use super::tuning::Y_MIN_N;
+use super::{ActiveSetSolver, Coords};
 use crate::columns::{copy_col, copy_mat};
 use crate::dense::rotations::{add_rows, add_tikhonov};
 use crate::dense::simd::norm2;
@@ -122,8 +122,7 @@ impl ActiveSetSolver {
         #[cfg(debug_assertions)]
         grow(&mut self.check, 2 * n.max(1));
         self.m_ready = false;
-        self.ymode = false;
-        self.x_stale = false;
+        self.coords = Coords::X;
         copy_mat(&mut self.acol, p.a);
         copy_col(&mut self.bvec, p.b);
         self.anorm.fill(-1.0);
