@@ -1,5 +1,5 @@
 //! The constraints as the iterations see them: one id per row of A, lower bound, upper bound and equality
-//! ([`ConstraintId`]), with its normal, right-hand side and norm.
+//! (0..ma rows of A, then lower bounds, upper bounds, equalities), with its normal, right-hand side and norm.
 
 use super::ActiveSetSolver;
 use crate::Constraint;

@@ -66,6 +66,7 @@ fn transformed_coordinates_are_taken_when_they_pay() {
 /// The tests run with debug assertions, so every add and drop of every solve they make checks the active
 /// factor's invariants (`invariants`).
 #[test]
+#[allow(clippy::assertions_on_constants)] // (The constant is the build's profile, which is what is tested.)
 fn the_tests_check_the_factor_invariants() {
     assert!(
         cfg!(debug_assertions),

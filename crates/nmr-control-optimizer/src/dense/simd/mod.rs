@@ -119,7 +119,7 @@ impl Version {
 
 /// The version the dispatched kernels run: the best this CPU supports, except that the cargo feature
 /// `reproducible` excludes [`Version::Fused`]. Detected once, then one load (it is asked on every call of a
-/// dispatched kernel). In the crate's unit tests, [`with_version`] overrides it for the calling thread.
+/// dispatched kernel). In the crate's unit tests, `with_version` overrides it for the calling thread.
 #[inline]
 pub fn version() -> Version {
     use std::sync::atomic::{AtomicU8, Ordering};
