@@ -52,6 +52,7 @@ pub mod audit;
 mod backend;
 mod block;
 mod columns;
+mod dense;
 mod error;
 mod limits;
 mod problem;

@@ -11,22 +11,25 @@
 //! order is fixed by the source, not by the instruction set.
 //!
 //! **Wider vectors when the CPU has them.** [`simd_dispatch!`] compiles a kernel twice, for the baseline x86-64
-//! (SSE2, what a default release build targets) and with AVX2, and picks one at run time
-//! (`is_x86_feature_detected!`, a cached flag). Both versions do the same multiplications and additions in the
-//! same order, so they return bit-identical results (a test checks it).
+//! (SSE2, what a default release build targets) and with AVX2, and picks one at run time ([`version`], a cached
+//! flag). Both versions do the same multiplications and additions in the same order, so they return
+//! bit-identical results.
 //!
 //! **Fused multiply-adds in the hottest kernels.** The long vector kernels that dominate a large solve (the column
 //! updates of [`gemv_acc`], the dot products of [`gemv_t`], the triangular solves built on them, the Householder
 //! QR's long columns) have a third version, with AVX2 and FMA, that computes each `a * b + c` with one rounding
-//! ([`madd`]): the dense n = 40 solves took about 0.85-0.90x the time with it. It runs when the CPU has FMA (every
-//! x86-64 with AVX2 since 2013 does), so a solve's last bits then differ from the same solve on a CPU without it
-//! (they agree to rounding; FMA is the more accurate). Runs on one machine are always reproducible. The cargo
-//! feature `reproducible` turns the FMA version off, for bit-identical results on every x86-64 machine. ([`fused`]
-//! says which one runs.)
+//! ([`madd`]), which shortens a large solve noticeably. It runs when the CPU has FMA (every x86-64 with AVX2
+//! since 2013 does), so a solve's last bits then differ from the same solve on a CPU without it (they agree to
+//! rounding; FMA is the more accurate). Runs on one machine are always reproducible. The cargo feature
+//! `reproducible` turns the FMA version off, for bit-identical results on every x86-64 machine.
+//!
+//! **Every version tested in one build.** [`version`] says which version runs; in the crate's unit tests
+//! `with_version` forces one on the calling thread, so that each version is checked against the baseline (bit
+//! for bit) or against the portable fused reference (`f64::mul_add`) without a second build.
 
 /// Defines `pub fn $name` as a run-time choice between `$body` compiled for the baseline target and compiled
-/// with AVX2 (x86-64 only; elsewhere the baseline alone). `$body` must be `#[inline(always)]` so that it and the
-/// kernels it calls are generated inside each version.
+/// with AVX2 (x86-64 only; elsewhere the baseline alone), by [`version`]. `$body` must be `#[inline(always)]` so
+/// that it and the kernels it calls are generated inside each version.
 macro_rules! simd_dispatch {
     ($(#[$meta:meta])* pub fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $body:path) => {
         $(#[$meta])*
@@ -38,8 +41,8 @@ macro_rules! simd_dispatch {
                 fn wide($($arg: $ty),*) $(-> $ret)? {
                     $body($($arg),*)
                 }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the CPU was just checked to support AVX2, the only feature `wide` enables.
+                if $crate::dense::simd::version() != $crate::dense::simd::Version::Baseline {
+                    // SAFETY: `version` names AVX2 or more only on a CPU that supports it.
                     return unsafe { wide($($arg),*) };
                 }
             }
@@ -50,7 +53,8 @@ macro_rules! simd_dispatch {
 pub(crate) use simd_dispatch;
 
 /// [`simd_dispatch!`] for a kernel with a fused multiply-add version: `$body` is generic over `const FUSED:
-/// bool` ([`madd`]), and runs with `FUSED = true`, compiled with AVX2 and FMA, when [`fused`] says so.
+/// bool` ([`madd`]), and runs with `FUSED = true`, compiled with AVX2 and FMA, when [`version`] is
+/// [`Version::Fused`].
 macro_rules! simd_dispatch_fused {
     ($(#[$meta:meta])* pub fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $body:ident) => {
         $(#[$meta])*
@@ -66,13 +70,11 @@ macro_rules! simd_dispatch_fused {
                 fn wide($($arg: $ty),*) $(-> $ret)? {
                     $body::<false>($($arg),*)
                 }
-                if $crate::backend::active_set::kernels::fused() {
-                    // SAFETY: `fused` has just checked that the CPU supports AVX2 and FMA.
-                    return unsafe { fused_tier($($arg),*) };
-                }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the CPU was just checked to support AVX2, the only feature `wide` enables.
-                    return unsafe { wide($($arg),*) };
+                match $crate::dense::simd::version() {
+                    // SAFETY: `version` names a version only on a CPU that supports its features.
+                    $crate::dense::simd::Version::Fused => return unsafe { fused_tier($($arg),*) },
+                    $crate::dense::simd::Version::Avx2 => return unsafe { wide($($arg),*) },
+                    $crate::dense::simd::Version::Baseline => {}
                 }
             }
             $body::<false>($($arg),*)
@@ -81,36 +83,100 @@ macro_rules! simd_dispatch_fused {
 }
 pub(crate) use simd_dispatch_fused;
 
-/// Whether the kernels with a fused version ([`simd_dispatch_fused!`]) run it: on x86-64 with AVX2 and FMA,
-/// unless the cargo feature `reproducible` is on. Detected once, then one load (it is asked on every call of
-/// such a kernel).
-#[inline]
-pub fn fused() -> bool {
-    use std::sync::atomic::{AtomicU8, Ordering};
-    /// 0: not yet detected, 1: no, 2: yes.
-    static FUSED: AtomicU8 = AtomicU8::new(0);
-    match FUSED.load(Ordering::Relaxed) {
-        2 => true,
-        1 => false,
-        _ => {
-            let yes = fused_detect();
-            FUSED.store(if yes { 2 } else { 1 }, Ordering::Relaxed);
-            yes
+/// The versions of the dispatched kernels ([`simd_dispatch!`], [`simd_dispatch_fused!`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Version {
+    /// Compiled for the baseline target (SSE2 on x86-64): a multiplication and an addition for each a * b + c.
+    Baseline,
+    /// The baseline's operations in the same order on AVX2's wider vectors: bit-identical to [`Version::Baseline`].
+    Avx2,
+    /// AVX2 with FMA: the kernels with a fused version round each a * b + c once ([`madd`]); the others run their
+    /// AVX2 version.
+    Fused,
+}
+
+impl Version {
+    /// Every version, in order of preference from the last.
+    #[cfg(test)]
+    pub const ALL: [Version; 3] = [Version::Baseline, Version::Avx2, Version::Fused];
+
+    /// Whether this CPU can run the version.
+    pub fn supported(self) -> bool {
+        match self {
+            Version::Baseline => true,
+            #[cfg(target_arch = "x86_64")]
+            Version::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Version::Fused => {
+                std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
         }
     }
 }
 
-/// [`fused`]'s detection.
+/// The version the dispatched kernels run: the best this CPU supports, except that the cargo feature
+/// `reproducible` excludes [`Version::Fused`]. Detected once, then one load (it is asked on every call of a
+/// dispatched kernel). In the crate's unit tests, `with_version` overrides it for the calling thread.
+#[inline]
+pub fn version() -> Version {
+    use std::sync::atomic::{AtomicU8, Ordering};
+    /// 0: not yet detected, else 1 + the index in [`Version::ALL`].
+    static DETECTED: AtomicU8 = AtomicU8::new(0);
+    #[cfg(test)]
+    if let Some(v) = FORCED.with(std::cell::Cell::get) {
+        return v;
+    }
+    match DETECTED.load(Ordering::Relaxed) {
+        3 => Version::Fused,
+        2 => Version::Avx2,
+        1 => Version::Baseline,
+        _ => {
+            let v = detect();
+            DETECTED.store(v as u8 + 1, Ordering::Relaxed);
+            v
+        }
+    }
+}
+
+/// Whether the kernels with a fused version run it ([`version`] is [`Version::Fused`]).
+#[inline]
+pub fn fused() -> bool {
+    version() == Version::Fused
+}
+
+/// [`version`]'s detection.
 #[cold]
-fn fused_detect() -> bool {
-    #[cfg(all(target_arch = "x86_64", not(feature = "reproducible")))]
-    {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+fn detect() -> Version {
+    if cfg!(not(feature = "reproducible")) && Version::Fused.supported() {
+        Version::Fused
+    } else if Version::Avx2.supported() {
+        Version::Avx2
+    } else {
+        Version::Baseline
     }
-    #[cfg(not(all(target_arch = "x86_64", not(feature = "reproducible"))))]
-    {
-        false
+}
+
+#[cfg(test)]
+thread_local! {
+    /// The version [`with_version`] has forced on this thread.
+    static FORCED: std::cell::Cell<Option<Version>> = const { std::cell::Cell::new(None) };
+}
+
+/// Runs `f` with every dispatched kernel called on this thread in version `v`; None (and `f` not run) when the
+/// CPU does not support `v`. For the tests, which check each version against the baseline or the portable fused
+/// reference in one build.
+#[cfg(test)]
+pub fn with_version<R>(v: Version, f: impl FnOnce() -> R) -> Option<R> {
+    if !v.supported() {
+        return None;
     }
+    let before = FORCED.with(|c| c.replace(Some(v)));
+    let out = f();
+    FORCED.with(|c| c.set(before));
+    Some(out)
 }
 
 /// a * b + c, with one rounding when FUSED (`f64::mul_add`: one instruction in a version compiled with FMA),
@@ -161,8 +227,7 @@ pub fn dot(x: &[f64], y: &[f64]) -> f64 {
 ///
 /// From 8 entries on, on a CPU with AVX2, this runs [`dot4_avx2`], written with explicit vector instructions:
 /// left to itself the compiler vectorises [`dot4_lanes`] across the four sums instead of along the lanes, with a
-/// transpose of every loaded block (38 instructions per block of four rows in `gemv_t`'s loop, against 12 with
-/// `dot4_avx2`).
+/// transpose of every loaded block, about three times the instructions of `dot4_avx2`.
 #[inline(always)]
 pub fn dot4(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) -> [f64; 4] {
     dot4_f::<false>(v, c0, c1, c2, c3)
@@ -179,12 +244,13 @@ pub fn dot4_f<const FUSED: bool>(
 ) -> [f64; 4] {
     #[cfg(target_arch = "x86_64")]
     if FUSED && v.len() >= 2 * L && fused() {
-        // SAFETY: `fused` has just checked that the CPU supports AVX2 and FMA.
+        // SAFETY: `fused` names the fused version only on a CPU that supports AVX2 and FMA.
         return unsafe { dot4_fma(v, c0, c1, c2, c3) };
     }
     #[cfg(target_arch = "x86_64")]
-    if v.len() >= 2 * L && std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU was just checked to support AVX2, the only feature `dot4_avx2` enables.
+    if v.len() >= 2 * L && version() != Version::Baseline {
+        // SAFETY: `version` names AVX2 or more only on a CPU that supports it, the only feature `dot4_avx2`
+        // enables.
         return unsafe { dot4_avx2(v, c0, c1, c2, c3) };
     }
     dot4_lanes(v, c0, c1, c2, c3)
@@ -326,8 +392,9 @@ unsafe fn dot4_fma(v: &[f64], c0: &[f64], c1: &[f64], c2: &[f64], c3: &[f64]) ->
 #[inline(always)]
 pub fn gram_rows<const NC: usize>(c: &[f64], m: usize, a: &mut [[f64; 8]; 8]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU was just checked to support AVX2, the only feature `gram_rows_avx2` enables.
+    if version() != Version::Baseline {
+        // SAFETY: `version` names AVX2 or more only on a CPU that supports it, the only feature
+        // `gram_rows_avx2` enables.
         unsafe { gram_rows_avx2::<NC>(c, m, a) };
         return;
     }
@@ -470,38 +537,6 @@ fn norm2_scaled(x: &[f64]) -> f64 {
     scale * s.sqrt()
 }
 
-/// Applies the plane rotation [c s; -s c] to the pair of slices (a, b): a <- c a + s b, b <- -s a + c b.
-#[inline(always)]
-pub fn rotate(c: f64, s: f64, a: &mut [f64], b: &mut [f64]) {
-    for (ai, bi) in a.iter_mut().zip(b.iter_mut()) {
-        let (x, y) = (*ai, *bi);
-        *ai = c * x + s * y;
-        *bi = c * y - s * x;
-    }
-}
-
-/// A rotation (c, s, h) with c a + s b = h = hypot(a, b) and -s a + c b = 0.
-#[inline(always)]
-pub fn givens(a: f64, b: f64) -> (f64, f64, f64) {
-    if b == 0.0 {
-        if a >= 0.0 {
-            (1.0, 0.0, a)
-        } else {
-            (-1.0, 0.0, -a)
-        }
-    } else {
-        let ss = a * a + b * b;
-        // hypot is a slow library call; the plain root is exact enough when nothing over- or underflowed.
-        let h = if (SAFE_SQ_MIN..=SAFE_SQ_MAX).contains(&ss) {
-            ss.sqrt()
-        } else {
-            a.hypot(b)
-        };
-        let inv = 1.0 / h;
-        (a * inv, b * inv, h)
-    }
-}
-
 /// out[k] = col_k . v for the `ncols` columns of the column-major matrix `a` (leading dimension `ld`, rows
 /// `v.len()`), four columns per sweep (then two, then one) so each entry of v is loaded once for four
 /// independent sums.
@@ -636,118 +671,4 @@ pub fn orthogonalize(
 }
 
 #[cfg(test)]
-pub(super) mod tests {
-    use super::*;
-
-    /// `$body::<true>(..)` or `$body::<false>(..)`: a fused-generic body in the version its dispatched kernel
-    /// runs ([`fused`]), whose bits the dispatched kernel must have.
-    macro_rules! running_version {
-        ($body:ident($($arg:expr),* $(,)?)) => {
-            if $crate::backend::active_set::kernels::fused() {
-                $body::<true>($($arg),*)
-            } else {
-                $body::<false>($($arg),*)
-            }
-        };
-    }
-    pub(crate) use running_version;
-
-    /// Deterministic pseudo-random entries of mixed signs and magnitudes.
-    pub fn data(len: usize, seed: u64) -> Vec<f64> {
-        let mut s = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (0..len)
-            .map(|_| {
-                s = s
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                let u = (s >> 11) as f64 / (1u64 << 53) as f64;
-                (u - 0.5) * 10f64.powi(((s >> 3) % 5) as i32 - 2)
-            })
-            .collect()
-    }
-
-    #[test]
-    fn dot4_in_avx2_matches_the_lanes_bit_for_bit() {
-        for n in [0, 1, 3, 4, 5, 7, 8, 13, 26, 40, 41] {
-            let v = data(n, n as u64 + 1);
-            let c: Vec<Vec<f64>> = (0..4).map(|k| data(n + 2, 50 + k)).collect();
-            let lanes = dot4_lanes(&v, &c[0], &c[1], &c[2], &c[3]);
-            for (k, s) in lanes.iter().enumerate() {
-                assert_eq!(*s, dot(&v, &c[k][..n]), "dot4 lane order n={n}");
-            }
-            assert_eq!(dot4(&v, &c[0], &c[1], &c[2], &c[3]), lanes, "dot4 n={n}");
-        }
-    }
-
-    #[test]
-    fn gram_rows_in_avx2_matches_the_plain_sums_bit_for_bit() {
-        fn check<const NC: usize>(m: usize) {
-            let c = data(m * NC, (m * 10 + NC) as u64);
-            let (mut a1, mut a2) = ([[f64::NAN; 8]; 8], [[f64::NAN; 8]; 8]);
-            gram_rows::<NC>(&c, m, &mut a1);
-            gram_rows_plain::<NC>(&c, m, &mut a2);
-            for j in 0..NC {
-                for k in 0..=j {
-                    assert_eq!(
-                        a1[j][k].to_bits(),
-                        a2[j][k].to_bits(),
-                        "m={m} NC={NC} ({k},{j})"
-                    );
-                    let plain: f64 = (0..m).map(|i| c[k * m + i] * c[j * m + i]).sum();
-                    assert!(
-                        (a1[j][k] - plain).abs() <= 1e-13 * (1.0 + plain.abs()),
-                        "value"
-                    );
-                }
-            }
-        }
-        for m in [1, 3, 4, 5, 7, 8, 13, 16, 19] {
-            check::<1>(m);
-            check::<2>(m);
-            check::<4>(m);
-            check::<5>(m);
-            check::<8>(m);
-        }
-    }
-
-    #[test]
-    fn dispatched_kernels_match_their_body_bit_for_bit() {
-        // The dispatched version has the bits of the body in the version that runs: fused multiply-adds on a
-        // CPU with FMA (`fused`; the body's `f64::mul_add` is then the correctly rounded library call, the
-        // same bits), else the baseline's. Both agree with the plain sums to rounding.
-        for n in [1, 3, 4, 7, 13, 26, 40] {
-            for ncols in [1, 2, 3, 5, 8, 11] {
-                let ld = n + 3;
-                let a = data(ld * ncols, (n * 100 + ncols) as u64);
-                let v = data(n, n as u64);
-                let (mut o1, mut o2) = (vec![0.0; ncols], vec![0.0; ncols]);
-                gemv_t(&a, ld, ncols, &v, &mut o1);
-                running_version!(gemv_t_body(&a, ld, ncols, &v, &mut o2));
-                assert_eq!(o1, o2, "gemv_t n={n} ncols={ncols}");
-                for (k, o) in o1.iter().enumerate() {
-                    let plain: f64 = (0..n).map(|i| a[k * ld + i] * v[i]).sum();
-                    assert!(
-                        (o - plain).abs() <= 1e-13 * (1.0 + plain.abs()),
-                        "gemv_t value"
-                    );
-                }
-                let coef = data(ncols, 7);
-                let (mut y1, mut y2) = (v.clone(), v.clone());
-                gemv_acc(&a, ld, ncols, -0.5, &coef, &mut y1);
-                running_version!(gemv_acc_body(&a, ld, ncols, -0.5, &coef, &mut y2));
-                assert_eq!(y1, y2, "gemv_acc n={n} ncols={ncols}");
-                for (i, y) in y1.iter().enumerate() {
-                    let plain: f64 =
-                        v[i] - 0.5 * (0..ncols).map(|k| coef[k] * a[k * ld + i]).sum::<f64>();
-                    let scale: f64 = v[i].abs()
-                        + (0..ncols)
-                            .map(|k| (coef[k] * a[k * ld + i]).abs())
-                            .sum::<f64>();
-                    assert!((y - plain).abs() <= 1e-14 * scale, "gemv_acc value");
-                }
-            }
-        }
-    }
-}
+pub(crate) mod tests;
