@@ -148,12 +148,20 @@ fn adding_with_a_missing_kinematics_names_it() {
     let mut c = make(7, Mode::JointIncrement, arm.state);
     let f = ConstantFixture::new(VfData::new("x").with_kinematics_names(["flange", "camera"]));
     match c.add("needs camera", f) {
-        Err(Error::UnknownKinematics(n)) => assert_eq!(n, "camera"),
+        Err(Error::Fixture { fixture, source }) => {
+            assert_eq!(&*fixture, "needs camera");
+            assert!(matches!(*source, Error::UnknownKinematics(ref n) if n == "camera"));
+        }
         other => panic!("expected UnknownKinematics(camera), got {other:?}"),
     }
     assert!(!c.contains("needs camera"));
     let f = ConstantFixture::new(VfData::new("x").with_sensor_names(["force"]));
-    assert!(matches!(c.add("needs force", f), Err(Error::UnknownSensor(n)) if n == "force"));
+    let e = c.add("needs force", f).unwrap_err();
+    assert!(matches!(e.innermost(), Error::UnknownSensor(n) if n == "force"));
+    assert_eq!(
+        e.to_string(),
+        "fixture \"needs force\": unknown sensor \"force\""
+    );
     c.add("floor", Floor::new(0.0)).unwrap();
     assert!(c.contains("floor") && c.is_active("floor"));
 }
@@ -332,7 +340,11 @@ fn nan_in_a_kinematics_fails_the_cycle_naming_the_fixture() {
     match cmd.outcome() {
         CycleStatus::FixtureFailed { fixture, error } => {
             assert_eq!(&**fixture, "floor");
-            assert!(matches!(error, Error::NonFiniteKinematics(k) if *k == flange));
+            assert!(matches!(error, Error::NonFiniteKinematics(k) if &**k == "flange"));
+            assert_eq!(
+                error.to_string(),
+                "non-finite value in kinematics \"flange\""
+            );
         }
         other => panic!("expected FixtureFailed, got {other}"),
     }

@@ -73,6 +73,7 @@ fn filling_does_not_allocate() {
     for f in fixtures.iter_mut() {
         f.initialize(&arm.state).unwrap();
     }
+    arm.state.set_commanded_velocities(&[0.0; 7]);
     let mut opt = ControlOptimizer::new(7);
     let mut fill = |state: &saw_controllers::State, fixtures: &mut [&mut dyn Fixture]| {
         let ctx = Context {

@@ -60,6 +60,7 @@ impl Sim {
             )
             .unwrap();
         arm.set_q(q);
+        arm.state.set_commanded_velocities(&[0.0; 7]);
         Sim {
             arm,
             opt: ControlOptimizer::new(7),
@@ -100,10 +101,7 @@ impl Sim {
         }
         self.arm.set_q(&q1);
         let v: Vec<f64> = dq.iter().map(|d| d / DT).collect();
-        self.arm
-            .state
-            .joint_state_mut(self.arm.joints)
-            .set_velocities(&v);
+        self.arm.state.set_commanded_velocities(&v);
         let p = self.arm.state.kinematics(tip_id).position();
         assert!((p - tip(&q1)).norm() < 1e-12);
         Step {

@@ -470,7 +470,7 @@ fn acceleration_limit_bounds_are_viable() {
 fn acceleration_limit_rows_read_positions_and_velocities() {
     let mut a = arm(&Q_HOME);
     let v = [0.3, -0.2, 0.0, 0.5, -0.6, 0.1, 0.2];
-    a.state.joint_state_mut(a.joints).set_velocities(&v);
+    a.state.set_commanded_velocities(&v);
     let amax = [5.0; 7];
     let lower = [-2.8; 7];
     let upper = [2.8; 7];
@@ -757,7 +757,7 @@ fn unknown_names_and_bad_state_are_errors() {
     a.set_q(&Q_HOME);
     let mut v = [0.0; 7];
     v[4] = f64::INFINITY;
-    a.state.joint_state_mut(a.joints).set_velocities(&v);
+    a.state.set_commanded_velocities(&v);
     let ctx = Context {
         state: &a.state,
         mode: Mode::JointIncrement,
@@ -773,7 +773,7 @@ fn unknown_names_and_bad_state_are_errors() {
     assert!(matches!(
         acc.update_data(&ctx, &mut opt.block(size).unwrap()),
         Err(Error::NonFinite {
-            what: "joint velocities"
+            what: "commanded velocities"
         })
     ));
     // A Jacobian wider than the optimizer's variables.

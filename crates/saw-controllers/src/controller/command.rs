@@ -10,6 +10,7 @@ use crate::{Error, Mode};
 
 /// How a cycle ended. Anything but [`CycleStatus::Ok`] comes with the safe command (no motion: x = 0).
 #[derive(Debug)]
+#[non_exhaustive]
 pub enum CycleStatus {
     /// The problem was solved to optimality; x is the command.
     Ok,
@@ -18,8 +19,10 @@ pub enum CycleStatus {
     /// The solver ended without an optimum: contradictory constraints (the [`Report`] names the fixtures
     /// whose rows conflict) or the iteration limit.
     SolverFailed(Status),
-    /// A fixture could not fill its rows: its state holds a NaN or an infinity, a name it reads no longer
-    /// resolves, its rows are not finite, or its `update_data` returned an error.
+    /// A fixture could not fill its rows: the state it reads holds a NaN or an infinity (the error names
+    /// the object), a name it reads no longer resolves, its block would take the tableau beyond the
+    /// [`SizeLimits`](super::SizeLimits) or beyond what was allocated, its rows are not finite, or one of its
+    /// callbacks returned an error or panicked.
     FixtureFailed {
         /// The fixture's name.
         fixture: Arc<str>,
@@ -29,6 +32,9 @@ pub enum CycleStatus {
     /// The optimizer rejected the tableau (a protocol or shape error, a backend failure): a bug or misuse,
     /// never a mathematical outcome.
     OptimizerMisuse(nmr_control_optimizer::Error),
+    /// The optimizer panicked (a bug in it, caught): while sizing its tableau ("allocate"), handing out a
+    /// block ("block") or solving ("solve"). The next cycle starts the solver cold.
+    OptimizerPanicked(&'static str),
     /// `step` was called with a period that is not finite and positive.
     InvalidPeriod,
     /// The solver returned a non-finite x (never expected; guarded all the same).
@@ -60,6 +66,9 @@ impl std::fmt::Display for CycleStatus {
                 write!(f, "fixture {fixture:?} failed: {error}")
             }
             CycleStatus::OptimizerMisuse(e) => write!(f, "optimizer misuse: {e}"),
+            CycleStatus::OptimizerPanicked(during) => {
+                write!(f, "the optimizer panicked in {during}")
+            }
             CycleStatus::InvalidPeriod => {
                 f.write_str("invalid period (dt must be finite, positive, with a finite inverse)")
             }

@@ -1,19 +1,23 @@
 //! [`Controller`]: the fail-safe per-cycle loop over the fixtures (upstream's mtsVFController, made safe).
 
+mod checks;
 mod command;
+mod cycle;
+mod limits;
 mod report;
 
 use std::any::Any;
-use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use nmr_control_optimizer::{Block, BlockSize, Constraint, ControlOptimizer, Problem, Settings};
+use nmr_control_optimizer::{BlockSize, ControlOptimizer, Problem, Settings};
 
 pub use command::{Command, CycleStatus};
+pub use limits::SizeLimits;
 pub use report::{Conflict, LocalConstraint, Placement, Report};
 
-use crate::{Context, Error, Fixture, Mode, Reads, State};
+use crate::{Error, Fixture, Mode, State};
+use cycle::guarded;
 
 /// A fixture the controller can also hand back by its concrete type.
 trait AnyFixture: Fixture {
@@ -73,12 +77,25 @@ struct Entry {
 /// wrote, then solve. z = [x; s]: the x columns are the motion variables in the units of the controller's
 /// [`Mode`]; the slack columns follow, each active fixture owning a contiguous range in insertion order.
 ///
-/// Fail-safe: when anything goes wrong (a fixture's state or rows hold NaN, a fixture returns an error or
-/// panics in `size` or `update_data`, the solver finds a contradiction, the optimizer rejects the tableau
-/// or its solver panics),
-/// the command is x = 0 (no motion), its
-/// [`CycleStatus`] says why, and on a contradiction its [`Report`] names the fixtures whose rows conflict
-/// (mapped back from the solver's certificate). The command is never NaN.
+/// Fail-safe: every callback of a fixture (`initialize`, `reads`, `size`, `update_data`, its drop) runs
+/// inside the controller's panic guard. When anything goes wrong in a cycle (a fixture's state or rows
+/// hold NaN, a fixture returns an error or panics, its block would take the tableau beyond the
+/// [`SizeLimits`], the solver finds a contradiction, the optimizer rejects the tableau or panics), the
+/// command is x = 0 (no motion), its [`CycleStatus`] says why and names the fixture at fault, and on a
+/// contradiction its [`Report`] names the fixtures whose rows conflict (mapped back from the solver's
+/// certificate). The command is never NaN. Sizes are summed in checked arithmetic and compared with the
+/// limits before anything is allocated. In [`add`](Self::add), [`replace`](Self::replace) and
+/// [`insert`](Self::insert) a failing or panicking `initialize` is an [`Error::Fixture`] naming the fixture.
+///
+/// Sizes: [`num_vars`](Self::num_vars) is the number of motion variables x only, as in
+/// [`ControlOptimizer::num_vars`]; the slacks are counted apart ([`Placement::slacks`], the command's
+/// [`slacks`](Command::slacks)). A fixture's objective rows ([`BlockSize::objective_rows`],
+/// [`Placement::objective`]) are the rows it writes, never the slack-cost rows the tableau adds.
+///
+/// The last command: after every cycle the controller writes the command's joint velocities (zero after a
+/// failed cycle) into [`State::commanded_velocities`], apart from the measured
+/// [`JointState::velocities`](crate::JointState::velocities), for fixtures that limit how the command
+/// changes (acceleration limits).
 ///
 /// Changes (add, replace, activate, deactivate, remove) take effect on the next [`step`](Self::step).
 /// A steady cycle does not allocate, and neither does a cycle whose sizes were seen before.
@@ -124,6 +141,7 @@ pub struct Controller {
     layout: u64,
     /// The set of fixtures or their activity changed since the last counting pass.
     dirty: bool,
+    limits: SizeLimits,
 }
 
 impl std::fmt::Debug for Controller {
@@ -162,8 +180,12 @@ impl Controller {
         Ok(Self::from_optimizer(optimizer, mode, state))
     }
 
-    fn from_optimizer(optimizer: ControlOptimizer, mode: Mode, state: State) -> Self {
+    fn from_optimizer(optimizer: ControlOptimizer, mode: Mode, mut state: State) -> Self {
         let layout = state.layout();
+        let n = optimizer.num_vars();
+        if state.commanded_velocities().len() != n {
+            state.set_commanded_velocities(&vec![0.0; n]);
+        }
         Controller {
             command: Command::new(optimizer.num_vars(), mode),
             optimizer,
@@ -172,10 +194,21 @@ impl Controller {
             fixtures: Vec::new(),
             layout,
             dirty: true,
+            limits: SizeLimits::DEFAULT,
         }
     }
 
-    /// Number of motion variables (the length of the command's x).
+    /// The limits on one cycle's tableau.
+    pub fn size_limits(&self) -> SizeLimits {
+        self.limits
+    }
+
+    /// Sets the limits on one cycle's tableau (from the next cycle on).
+    pub fn set_size_limits(&mut self, limits: SizeLimits) {
+        self.limits = limits;
+    }
+
+    /// Number of motion variables x (the length of the command's x; slacks not included).
     pub fn num_vars(&self) -> usize {
         self.optimizer.num_vars()
     }
@@ -190,9 +223,11 @@ impl Controller {
         &self.state
     }
 
-    /// The state, to update in place before a cycle (joint positions, measured kinematics, sensors).
-    /// Objects may also be added; fixtures re-resolve their names on the next cycle when the store's layout
-    /// changes.
+    /// The state, to update in place before a cycle (joint positions, measured velocities and kinematics,
+    /// sensors). Objects may also be added; fixtures re-resolve their names on the next cycle when the
+    /// store's layout changes. The controller overwrites
+    /// [`commanded_velocities`](State::commanded_velocities) after every cycle (and resets it to zero
+    /// before a cycle if its length is not [`num_vars`](Self::num_vars)).
     pub fn state_mut(&mut self) -> &mut State {
         &mut self.state
     }
@@ -230,8 +265,9 @@ impl Controller {
             .ok_or_else(|| Error::UnknownFixture(name.to_string()))
     }
 
-    /// Adds an active fixture named `name` after the others. Its names are resolved against the state now;
-    /// the error names a missing kinematics or sensor. A name already used is an error.
+    /// Adds an active fixture named `name` after the others. Its names are resolved against the state now:
+    /// when its `initialize` fails or panics, the [`Error::Fixture`] names it (its source names a missing
+    /// kinematics or sensor) and the controller is unchanged. A name already used is an error.
     pub fn add(
         &mut self,
         name: impl Into<String>,
@@ -244,9 +280,10 @@ impl Controller {
                 name,
             });
         }
-        fixture.initialize(&self.state)?;
+        let name: Arc<str> = Arc::from(name);
+        initialize(&name, &mut fixture, &self.state)?;
         self.fixtures.push(Entry {
-            name: Arc::from(name),
+            name,
             fixture: Box::new(fixture),
             active: true,
             initialized: true,
@@ -258,19 +295,20 @@ impl Controller {
     }
 
     /// Replaces the fixture named `name`, keeping its position and its activity. The new fixture is
-    /// initialised first; on error the old one stays.
+    /// initialised first; when that fails or panics the old one stays and the [`Error::Fixture`] names it.
+    /// If the old fixture panics when dropped, the replacement is done and the error says so.
     pub fn replace(
         &mut self,
         name: &str,
         mut fixture: impl Fixture + 'static,
     ) -> Result<(), Error> {
         let i = self.find_or_err(name)?;
-        fixture.initialize(&self.state)?;
         let e = &mut self.fixtures[i];
-        e.fixture = Box::new(fixture);
+        initialize(&e.name, &mut fixture, &self.state)?;
+        let old = std::mem::replace(&mut e.fixture, Box::new(fixture));
         e.initialized = true;
         self.dirty = true;
-        Ok(())
+        drop_guarded(&e.name, old)
     }
 
     /// Adds the fixture, or replaces the one of that name.
@@ -282,12 +320,13 @@ impl Controller {
         }
     }
 
-    /// Removes the fixture named `name`.
+    /// Removes the fixture named `name`. If it panics when dropped, it is removed all the same and the error
+    /// says so.
     pub fn remove(&mut self, name: &str) -> Result<(), Error> {
         let i = self.find_or_err(name)?;
-        self.fixtures.remove(i);
+        let e = self.fixtures.remove(i);
         self.dirty = true;
-        Ok(())
+        drop_guarded(&e.name, e.fixture)
     }
 
     /// Makes the fixture take part from the next cycle on.
@@ -362,6 +401,7 @@ impl Controller {
             command,
             layout,
             dirty,
+            limits,
         } = self;
         command.dt = dt;
         command.mode = *mode;
@@ -373,323 +413,50 @@ impl Controller {
         for e in fixtures.iter_mut() {
             e.slot.in_cycle = false;
         }
-        if !command::valid_period(dt) {
+        if command::valid_period(dt) {
+            let fill_start = Instant::now();
+            let mut cycle = cycle::Cycle {
+                optimizer: &mut *optimizer,
+                state: &mut *state,
+                mode: *mode,
+                dt,
+                fixtures: &mut fixtures[..],
+                command: &mut *command,
+                layout: &mut *layout,
+                dirty: &mut *dirty,
+                limits: *limits,
+            };
+            let filled = cycle.fill();
+            cycle.command.fill_time = fill_start.elapsed();
+            if let Err(outcome) = filled.and_then(|()| cycle.solve()) {
+                cycle.command.stop(outcome);
+            }
+        } else {
             command.stop(CycleStatus::InvalidPeriod);
-            return command;
         }
-        let fill_start = Instant::now();
-        let filled = fill_tableau(
-            optimizer, state, *mode, dt, fixtures, command, layout, dirty,
-        );
-        command.fill_time = fill_start.elapsed();
-        if let Err(outcome) =
-            filled.and_then(|()| solve_tableau(optimizer, fixtures, command, dirty))
-        {
-            command.stop(outcome);
-        }
+        cycle::record_command(state, command);
         command
     }
 }
 
-/// Checks the state a fixture reads.
-fn check_reads(state: &State, reads: Reads<'_>) -> Result<(), Error> {
-    for &k in reads.kinematics {
-        let kin = state.get_kinematics(k).ok_or(Error::NotInitialized)?;
-        if !kin.is_finite() {
-            return Err(Error::NonFiniteKinematics(k));
-        }
-        if let Some(js) = state.joint_state_of(k)
-            && !js.is_finite()
-        {
-            return Err(Error::NonFiniteKinematics(k));
-        }
-    }
-    for &j in reads.joint_states {
-        let js = state.get_joint_state(j).ok_or(Error::NotInitialized)?;
-        if !js.is_finite() {
-            return Err(Error::NonFiniteJointState(j));
-        }
-    }
-    for &s in reads.sensors {
-        let sv = state.get_sensor(s).ok_or(Error::NotInitialized)?;
-        if !sv.is_finite() {
-            return Err(Error::NonFiniteSensor(s));
-        }
-    }
-    Ok(())
+/// Runs a fixture's `initialize` inside the panic guard; an error or a panic is an [`Error::Fixture`]
+/// naming it.
+fn initialize(name: &Arc<str>, fixture: &mut dyn Fixture, state: &State) -> Result<(), Error> {
+    let failed = match guarded(|| fixture.initialize(state)) {
+        Some(Ok(())) => return Ok(()),
+        Some(Err(error)) => error,
+        None => Error::FixturePanicked("initialize"),
+    };
+    Err(Error::Fixture {
+        fixture: Arc::clone(name),
+        source: Box::new(failed),
+    })
 }
 
-/// Whether every entry of the view is finite, by contiguous columns: v * 0 is 0 for a finite v and NaN
-/// otherwise, so one branch-free pass decides (element indexing through the view costs more than the check).
-fn view_is_finite(m: faer::MatRef<'_, f64>) -> bool {
-    let mut acc = 0.0;
-    for j in 0..m.ncols() {
-        let col = m.col(j);
-        match col.try_as_col_major() {
-            Some(c) => {
-                for v in c.as_slice() {
-                    acc += v * 0.0;
-                }
-            }
-            None => {
-                for i in 0..col.nrows() {
-                    acc += col[i] * 0.0;
-                }
-            }
-        }
-    }
-    acc == 0.0
-}
-
-/// Checks the rows of one part of a block.
-fn check_rows(part: &'static str, rows: &nmr_control_optimizer::Rows<'_>) -> Result<(), Error> {
-    let x = rows.x.as_ref();
-    let s = rows.slack.as_ref();
-    let rhs = rows.rhs.as_ref();
-    let (n, k) = (x.ncols(), s.ncols());
-    if view_is_finite(x) && view_is_finite(s) && view_is_finite(rhs.as_mat()) {
-        return Ok(());
-    }
-    // Something is not finite: find the first entry in row order.
-    for i in 0..rhs.nrows() {
-        for j in 0..n {
-            if !x[(i, j)].is_finite() {
-                return Err(Error::NonFiniteRow {
-                    part,
-                    row: i,
-                    col: j,
-                });
-            }
-        }
-        for j in 0..k {
-            if !s[(i, j)].is_finite() {
-                return Err(Error::NonFiniteRow {
-                    part,
-                    row: i,
-                    col: n + j,
-                });
-            }
-        }
-        if !rhs[i].is_finite() {
-            return Err(Error::NonFiniteRow {
-                part,
-                row: i,
-                col: n + k,
-            });
-        }
-    }
-    Ok(())
-}
-
-/// Checks everything a fixture wrote.
-fn check_block(block: &Block<'_>) -> Result<(), Error> {
-    check_rows("objective", &block.objective)?;
-    check_rows("inequality", &block.inequality)?;
-    check_rows("equality", &block.equality)?;
-    let costs = block.slack_costs.as_ref();
-    for j in 0..costs.nrows() {
-        if !costs[j].is_finite() {
-            return Err(Error::NonFiniteRow {
-                part: "slack costs",
-                row: j,
-                col: 0,
-            });
-        }
-    }
-    let limits = block.slack_limits.as_ref();
-    for j in 0..limits.nrows() {
-        let l = limits[j];
-        if l.is_nan() || l < 0.0 {
-            return Err(Error::NonFiniteRow {
-                part: "slack limits",
-                row: j,
-                col: 0,
-            });
-        }
-    }
-    Ok(())
-}
-
-fn fixture_failed(e: &Entry, error: Error) -> CycleStatus {
-    CycleStatus::FixtureFailed {
-        fixture: Arc::clone(&e.name),
-        error,
-    }
-}
-
-/// The first part of the cycle: check the state, count, allocate and fill the tableau. `Err` carries the
-/// outcome of a safe stop.
-fn fill_tableau(
-    optimizer: &mut ControlOptimizer,
-    state: &mut State,
-    mode: Mode,
-    dt: f64,
-    fixtures: &mut [Entry],
-    command: &mut Command,
-    layout: &mut u64,
-    dirty: &mut bool,
-) -> Result<(), CycleStatus> {
-    if optimizer.num_vars() != command.x.len() {
-        return Err(CycleStatus::OptimizerMisuse(
-            nmr_control_optimizer::Error::Protocol(
-                "the optimizer's number of variables changed under the controller",
-            ),
-        ));
-    }
-    state.update_offsets();
-    // A store whose layout changed: every fixture resolves its names again (set-up work, may allocate).
-    if state.layout() != *layout {
-        for e in fixtures.iter_mut() {
-            e.initialized = e.fixture.initialize(state).is_ok();
-        }
-        *layout = state.layout();
-    }
-    // Resolve again the active fixtures that failed to (their error is the cycle's outcome), then check the
-    // state they read.
-    for e in fixtures.iter_mut().filter(|e| e.active) {
-        if !e.initialized {
-            match e.fixture.initialize(state) {
-                Ok(()) => e.initialized = true,
-                Err(err) => return Err(fixture_failed(e, err)),
-            }
-        }
-        if let Err(err) = check_reads(state, e.fixture.reads()) {
-            return Err(fixture_failed(e, err));
-        }
-    }
-    // Counting pass.
-    let mut changed = std::mem::take(dirty);
-    optimizer.reset_indices();
-    for e in fixtures.iter_mut() {
-        let now = if e.active {
-            let fixture = &e.fixture;
-            match catch_unwind(AssertUnwindSafe(|| fixture.size(state))) {
-                Ok(size) => Some(size),
-                Err(_) => {
-                    e.last_size = None;
-                    return Err(fixture_failed(e, Error::FixturePanicked("size")));
-                }
-            }
-        } else {
-            None
-        };
-        changed |= now != e.last_size;
-        e.last_size = now;
-        e.slot.in_cycle = e.active;
-        e.slot.size = now.unwrap_or_default();
-        optimizer.reserve_space(e.slot.size);
-    }
-    optimizer.allocate();
-    optimizer.reset_indices();
-    if changed {
-        optimizer.solver_mut().forget_warm_start();
-    }
-    // Room for the report: every constraint of the tableau could be in a certificate.
-    let worst =
-        optimizer.inequality_rows() + optimizer.equality_rows() + 2 * optimizer.num_slacks();
-    if command.report.conflicts.capacity() < worst {
-        command.report.conflicts.reserve(worst);
-    }
-    // Filling pass.
-    let ctx = Context { state, mode, dt };
-    for e in fixtures.iter_mut().filter(|e| e.active) {
-        e.slot.objective = optimizer.objective_index();
-        e.slot.inequality = optimizer.inequality_index();
-        e.slot.equality = optimizer.equality_index();
-        e.slot.slack = optimizer.slack_index();
-        let mut block = match optimizer.block(e.slot.size) {
-            Ok(b) => b,
-            Err(err) => return Err(CycleStatus::OptimizerMisuse(err)),
-        };
-        let fixture = &mut e.fixture;
-        match catch_unwind(AssertUnwindSafe(|| fixture.update_data(&ctx, &mut block))) {
-            Ok(Ok(())) => {}
-            Ok(Err(err)) => return Err(fixture_failed(e, err)),
-            Err(_) => return Err(fixture_failed(e, Error::FixturePanicked("update_data"))),
-        }
-        if let Err(err) = check_block(&block) {
-            return Err(fixture_failed(e, err));
-        }
-    }
-    Ok(())
-}
-
-/// The second part of the cycle: solve the filled tableau (timed into the command's `solve_time`) and turn
-/// the solution into the command. `Err` carries the outcome of a safe stop.
-fn solve_tableau(
-    optimizer: &mut ControlOptimizer,
-    fixtures: &[Entry],
-    command: &mut Command,
-    dirty: &mut bool,
-) -> Result<(), CycleStatus> {
-    let n = optimizer.num_vars();
-    // A panic inside the solver (a bug) must not take the robot down with it: stop safely and start the
-    // next solve cold.
-    let solve_start = Instant::now();
-    let solved = catch_unwind(AssertUnwindSafe(|| optimizer.solve().map(|_| ())));
-    command.solve_time = solve_start.elapsed();
-    match solved {
-        Ok(Ok(())) => {}
-        Ok(Err(err)) => return Err(CycleStatus::OptimizerMisuse(err)),
-        Err(_) => {
-            *dirty = true;
-            return Err(CycleStatus::OptimizerMisuse(
-                nmr_control_optimizer::Error::Protocol("the solver panicked"),
-            ));
-        }
-    }
-    let solution = optimizer.solution();
-    command.iterations = solution.iterations;
-    if !solution.status.is_optimal() {
-        for c in &solution.conflicting {
-            if let Some(conflict) = owner(fixtures, n, *c) {
-                command.report.conflicts.push(conflict);
-            }
-        }
-        return Err(CycleStatus::SolverFailed(solution.status));
-    }
-    let z = solution.x.as_ref();
-    if z.nrows() < n || (0..z.nrows()).any(|i| !z[i].is_finite()) {
-        return Err(CycleStatus::NonFiniteSolution);
-    }
-    for i in 0..n {
-        command.x[i] = z[i];
-    }
-    command.slacks.clear();
-    command.slacks.extend((n..z.nrows()).map(|i| z[i]));
-    command.objective = solution.objective;
-    command.outcome = CycleStatus::Ok;
-    Ok(())
-}
-
-/// The fixture owning constraint `c` of the tableau, with the constraint numbered within its block.
-/// Bounds on x (never finite in the controller's tableau) have no owner.
-fn owner(fixtures: &[Entry], n: usize, c: Constraint) -> Option<Conflict> {
-    fixtures
-        .iter()
-        .enumerate()
-        .filter(|(_, e)| e.slot.in_cycle)
-        .find_map(|(position, e)| {
-            let p = e.slot.placement();
-            let local = match c {
-                Constraint::Inequality(i) if p.inequality.contains(&i) => {
-                    LocalConstraint::Inequality(i - p.inequality.start)
-                }
-                Constraint::Equality(i) if p.equality.contains(&i) => {
-                    LocalConstraint::Equality(i - p.equality.start)
-                }
-                Constraint::Lower(j) if j >= n && p.slacks.contains(&(j - n)) => {
-                    LocalConstraint::SlackLower(j - n - p.slacks.start)
-                }
-                Constraint::Upper(j) if j >= n && p.slacks.contains(&(j - n)) => {
-                    LocalConstraint::SlackUpper(j - n - p.slacks.start)
-                }
-                _ => return None,
-            };
-            Some(Conflict {
-                fixture: Arc::clone(&e.name),
-                position,
-                constraint: local,
-            })
-        })
+/// Drops a fixture the controller let go of inside the panic guard.
+fn drop_guarded(name: &Arc<str>, fixture: Box<dyn AnyFixture>) -> Result<(), Error> {
+    guarded(move || drop(fixture)).ok_or_else(|| Error::Fixture {
+        fixture: Arc::clone(name),
+        source: Box::new(Error::FixturePanicked("drop")),
+    })
 }

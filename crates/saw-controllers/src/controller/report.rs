@@ -5,6 +5,7 @@ use std::sync::Arc;
 
 /// One constraint of a fixture's block, numbered within the block.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum LocalConstraint {
     /// Inequality row i of the fixture's block.
     Inequality(usize),
@@ -28,10 +29,11 @@ pub struct Conflict {
 }
 
 /// Where a fixture's rows and slacks sat in a cycle's tableau (rows of C, A and E; slack indices among all
-/// slacks: the slack columns are num_vars + slacks).
+/// slacks: the slack columns are num_vars + slacks, num_vars counting x only).
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct Placement {
-    /// Rows of C (not counting the slack-cost rows).
+    /// The fixture's objective rows in C (the rows it writes; the slack-cost rows the tableau adds after all
+    /// fixtures' rows are never part of any placement).
     pub objective: Range<usize>,
     /// Rows of A.
     pub inequality: Range<usize>,

@@ -23,7 +23,8 @@ pub struct JointState {
     pub name: String,
     /// Joint positions q.
     pub positions: DVector<f64>,
-    /// Joint velocities q'.
+    /// Measured joint velocities q' (from the robot). The last *commanded* velocities are kept apart, in
+    /// [`State::commanded_velocities`](crate::State::commanded_velocities).
     pub velocities: DVector<f64>,
 }
 
@@ -55,7 +56,7 @@ impl JointState {
         self.positions.as_mut_slice().copy_from_slice(q);
     }
 
-    /// Overwrites the velocities in place (no allocation).
+    /// Overwrites the measured velocities in place (no allocation).
     ///
     /// # Panics
     /// If `v` does not have [`len`](Self::len) entries; see [`try_set_velocities`](Self::try_set_velocities).

@@ -1,5 +1,6 @@
 //! [`State`]: the robot's joint states, kinematics and sensors, keyed by name, updated in place every cycle.
 
+use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use nalgebra::Isometry3;
@@ -28,11 +29,23 @@ fn next_layout() -> u64 {
 ///
 /// Ids are indices into the store: an id resolved in one store is valid in that store and in its clones.
 /// [`layout`](Self::layout) tells whether the set of objects changed since ids were resolved.
+///
+/// Every object is known by the name it was added under (errors name it, shared without allocating); rename
+/// an object by building a new store, not by writing its `name` field.
+///
+/// Two velocities, never mixed: [`JointState::velocities`] are the **measured** joint velocities (written
+/// by the caller from the robot), [`commanded_velocities`](Self::commanded_velocities) the joint velocities
+/// of the **last command** (written by the [`Controller`](crate::Controller) after every cycle: zero after a
+/// failed one, since its command is no motion).
 #[derive(Debug, Clone)]
 pub struct State {
     joint_states: Vec<JointState>,
     kinematics: Vec<Kinematics>,
     sensors: Vec<SensorValue>,
+    joint_state_names: Vec<Arc<str>>,
+    kinematics_names: Vec<Arc<str>>,
+    sensor_names: Vec<Arc<str>>,
+    commanded_velocities: Vec<f64>,
     layout: u64,
 }
 
@@ -42,6 +55,10 @@ impl Default for State {
             joint_states: Vec::new(),
             kinematics: Vec::new(),
             sensors: Vec::new(),
+            joint_state_names: Vec::new(),
+            kinematics_names: Vec::new(),
+            sensor_names: Vec::new(),
+            commanded_velocities: Vec::new(),
             layout: next_layout(),
         }
     }
@@ -68,6 +85,7 @@ impl State {
                 name: js.name,
             });
         }
+        self.joint_state_names.push(Arc::from(js.name.as_str()));
         self.joint_states.push(js);
         self.layout = next_layout();
         Ok(JointStateId(self.joint_states.len() - 1))
@@ -85,6 +103,7 @@ impl State {
         if let KinematicsSource::Offset { base, .. } = &kin.source {
             self.kinematics_id(base)?;
         }
+        self.kinematics_names.push(Arc::from(kin.name.as_str()));
         self.kinematics.push(kin);
         self.layout = next_layout();
         let id = KinematicsId(self.kinematics.len() - 1);
@@ -117,6 +136,7 @@ impl State {
                 name: s.name,
             });
         }
+        self.sensor_names.push(Arc::from(s.name.as_str()));
         self.sensors.push(s);
         self.layout = next_layout();
         Ok(SensorId(self.sensors.len() - 1))
@@ -175,6 +195,15 @@ impl State {
         &mut self.joint_states[id.0]
     }
 
+    /// The id of the joint state a kinematics' Jacobian belongs to (`None` for an id of another store).
+    pub fn joint_state_id_of(&self, id: KinematicsId) -> Option<JointStateId> {
+        let name = &self.kinematics.get(id.0)?.joint_state;
+        self.joint_states
+            .iter()
+            .position(|j| &j.name == name)
+            .map(JointStateId)
+    }
+
     /// The joint state a kinematics' Jacobian belongs to.
     pub fn joint_state_of(&self, id: KinematicsId) -> Option<&JointState> {
         let name = &self.kinematics[id.0].joint_state;
@@ -207,6 +236,48 @@ impl State {
     /// A sensor by id, or `None` for an id of another store.
     pub fn get_sensor(&self, id: SensorId) -> Option<&SensorValue> {
         self.sensors.get(id.0)
+    }
+
+    /// The name a kinematics was added under (shared: cloning it does not allocate), or `None` for an id of
+    /// another store.
+    pub fn kinematics_name(&self, id: KinematicsId) -> Option<&Arc<str>> {
+        self.kinematics_names.get(id.0)
+    }
+
+    /// The name a joint state was added under, or `None` for an id of another store.
+    pub fn joint_state_name(&self, id: JointStateId) -> Option<&Arc<str>> {
+        self.joint_state_names.get(id.0)
+    }
+
+    /// The name a sensor was added under, or `None` for an id of another store.
+    pub fn sensor_name(&self, id: SensorId) -> Option<&Arc<str>> {
+        self.sensor_names.get(id.0)
+    }
+
+    /// The joint velocities of the last command (rad/s or m/s), one per motion variable: column j of the
+    /// controller's x is joint j. Written by the [`Controller`](crate::Controller) after every cycle (the
+    /// command's [`joint_velocities`](crate::Command::joint_velocities): zero after a failed cycle, and
+    /// before the first one). Fixtures that limit the change of the command (acceleration limits) read this,
+    /// never the measured [`JointState::velocities`]. Empty in a store no controller owns until
+    /// [`set_commanded_velocities`](Self::set_commanded_velocities) is called.
+    pub fn commanded_velocities(&self) -> &[f64] {
+        &self.commanded_velocities
+    }
+
+    /// Sets the last command's joint velocities (to start a controller on a robot already moving under an
+    /// earlier command, or to drive a fixture without a controller). Allocates only when the length changes.
+    pub fn set_commanded_velocities(&mut self, v: &[f64]) {
+        if self.commanded_velocities.len() == v.len() {
+            self.commanded_velocities.copy_from_slice(v);
+        } else {
+            self.commanded_velocities.clear();
+            self.commanded_velocities.extend_from_slice(v);
+        }
+    }
+
+    /// The last command's joint velocities, to overwrite in place (the controller's write after a cycle).
+    pub(crate) fn commanded_velocities_mut(&mut self) -> &mut Vec<f64> {
+        &mut self.commanded_velocities
     }
 
     /// All joint states, in insertion order.
