@@ -89,8 +89,8 @@ pub enum Error {
         /// Its upper bound.
         upper: f64,
     },
-    /// The tableau protocol was not followed (a block requested beyond what was reserved, or solve before
-    /// allocate).
+    /// The tableau protocol was not followed: a block requested beyond the allocated tableau, or (reported
+    /// by a caller that owns the tableau) a number of variables changed under that caller.
     #[error("tableau protocol violated: {0}")]
     Protocol(&'static str),
     /// A setting is out of its documented range.
