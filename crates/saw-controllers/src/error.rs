@@ -74,7 +74,7 @@ pub enum Error {
     #[error("the fixture panicked in {0}")]
     FixturePanicked(&'static str),
     /// A fixture's block would take the cycle's tableau beyond its size limit (see
-    /// [`SizeLimits`](crate::SizeLimits)); nothing was allocated.
+    /// [`SizeLimits`](crate::controller::SizeLimits)); nothing was allocated.
     #[error(
         "the fixture's block of {requested} {part} takes the cycle beyond its limit of {limit} {part} \
          (the fixtures before it have {before})"

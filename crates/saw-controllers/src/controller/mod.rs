@@ -71,11 +71,12 @@ struct Entry {
 /// optimizer, and turns them into a [`Command`] every cycle.
 ///
 /// [`step`](Self::step) runs the tableau protocol over the active fixtures in insertion order: update the
-/// offset kinematics, check the state each fixture [`reads`](Fixture::reads) for non-finite values, reset,
-/// reserve each fixture's [`size`](Fixture::size), allocate (storage reused when the sizes are unchanged),
-/// reset, hand each fixture its [`Block`] to [`update_data`](Fixture::update_data) and check the rows it
-/// wrote, then solve. z = [x; s]: the x columns are the motion variables in the units of the controller's
-/// [`Mode`]; the slack columns follow, each active fixture owning a contiguous range in insertion order.
+/// offset kinematics, check the state each fixture [`reads`](Fixture::reads) for non-finite values, sum
+/// the fixtures' [`size`](Fixture::size)s within the [`SizeLimits`], allocate (storage reused when the
+/// sizes were seen before), hand each fixture its [`Block`](crate::Block) to
+/// [`update_data`](Fixture::update_data) and check the rows it wrote, then solve. z = [x; s]: the x
+/// columns are the motion variables in the units of the controller's [`Mode`]; the slack columns follow,
+/// each active fixture owning a contiguous range in insertion order.
 ///
 /// Fail-safe: every callback of a fixture (`initialize`, `reads`, `size`, `update_data`, its drop) runs
 /// inside the controller's panic guard. When anything goes wrong in a cycle (a fixture's state or rows
