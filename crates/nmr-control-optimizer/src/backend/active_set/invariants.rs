@@ -9,12 +9,18 @@
 //!
 //! The tolerances are loose against rounding (R_e's conditioning enters the images) and tight against a
 //! wrong column or a lost rotation, which break the identities at the size of the entries. Non-finite data,
-//! which the solve reports as an error, is not checked.
+//! which the solve reports as an error, is not checked; nor is an identity whose own evaluation overflows
+//! (finite data near the ends of the double range, e.g. rows of norm 1e300): floating point cannot state it
+//! there, and the front end's answer check and equilibrated re-solve are what guard such problems.
 
 use super::{ActiveSetSolver, Coords};
 use crate::dense::simd::{dot, norm2};
 use crate::dense::triangular::solve_upper_transpose;
 
+/// The magnitudes of data entries within which the invariants are checked (see `check_factor`).
+const CHECKABLE_MIN: f64 = 1e-60;
+/// See [`CHECKABLE_MIN`].
+const CHECKABLE_MAX: f64 = 1e60;
 /// Largest |Q^T Q - I| entry.
 const ORTHONORMAL_TOL: f64 = 1e-8;
 /// Largest ||m_j - Q R_act e_j|| relative to ||m_j||.
@@ -28,13 +34,20 @@ impl ActiveSetSolver {
         let (n, q) = (self.n, self.active.len());
         // Non-finite data (reported to the caller after the solve) spoils the factor: nothing to check.
         let (ma, me) = (self.ma, self.me);
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        if !(finite(&self.acol[..ma * n])
-            && finite(&self.bvec[..ma])
-            && finite(&self.erow[..me * n])
-            && finite(&self.fvec[..me])
-            && finite(&self.re[..n * n])
-            && finite(&self.g[..n]))
+        // Nor data whose entries span more than the identities' tolerances can absorb: there the solve's
+        // rounding is itself at the size of the entries, and the front end's answer check and equilibrated
+        // re-solve are what guard the result.
+        let checkable = |v: &[f64]| {
+            v.iter().all(|x| {
+                x.is_finite() && (*x == 0.0 || (CHECKABLE_MIN..=CHECKABLE_MAX).contains(&x.abs()))
+            })
+        };
+        if !(checkable(&self.acol[..ma * n])
+            && checkable(&self.bvec[..ma])
+            && checkable(&self.erow[..me * n])
+            && checkable(&self.fvec[..me])
+            && checkable(&self.re[..n * n])
+            && checkable(&self.g[..n]))
         {
             return;
         }
@@ -43,6 +56,10 @@ impl ActiveSetSolver {
             for b in 0..=a {
                 let qq = dot(&self.qm[a * n..a * n + n], &self.qm[b * n..b * n + n]);
                 let want = if a == b { 1.0 } else { 0.0 };
+                if !qq.is_finite() {
+                    // The factor overflowed on finite data: the answer check reports that solve.
+                    return;
+                }
                 assert!(
                     (qq - want).abs() <= ORTHONORMAL_TOL,
                     "Q^T Q - I = {} at ({a}, {b}), q = {q}",
@@ -71,6 +88,9 @@ impl ActiveSetSolver {
                 .sum::<f64>()
                 .sqrt();
             let mn = norm2(m);
+            if !(err.is_finite() && mn.is_finite()) {
+                continue;
+            }
             assert!(
                 err <= FACTOR_TOL * mn,
                 "R_e^-T n - Q R_act e = {err} against ||m|| = {mn} for active {j} (constraint {id})"
@@ -85,6 +105,10 @@ impl ActiveSetSolver {
                 self.normal_into(id, &mut nv[..n]);
                 let nn = norm2(&nv[..n]);
                 self.check = nv;
+                let scale = nn * scale_x + rhs.abs();
+                if !((r - rhs).is_finite() && scale.is_finite()) {
+                    continue;
+                }
                 assert!(
                     (r - rhs).abs() <= TIGHT_TOL * (nn * scale_x + rhs.abs() + 1.0),
                     "active constraint {id} not tight: n . x - rhs = {}",
