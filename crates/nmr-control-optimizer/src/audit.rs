@@ -216,7 +216,7 @@ const VALUES: [f64; 16] = [
 ];
 
 /// A small problem (1 to 4 variables, up to 4 rows of C, A and E each, bounds) from bytes: a header of
-/// sizes, then each entry a byte, an ordinary value in [-4, 4] for bytes below 0xF0 and one of [`VALUES`]
+/// sizes, then each entry a byte, an ordinary value in [-4, 4] for bytes below 0xF0 and one of the extreme `VALUES`
 /// above. None when the bytes run out.
 pub fn problem_from_bytes(data: &[u8]) -> Option<crate::Problem> {
     use faer::{Col, Mat};

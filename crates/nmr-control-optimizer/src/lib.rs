@@ -72,7 +72,7 @@ pub use solution::{Constraint, Solution};
 pub use status::Status;
 pub use tableau::ControlOptimizer;
 
-/// The README's examples, compiled and run as doctests.
+/// The crate README's examples, compiled and run as doctests.
 #[cfg(doctest)]
-#[doc = include_str!("../../../README.md")]
+#[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;

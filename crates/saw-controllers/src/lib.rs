@@ -13,11 +13,11 @@ pub mod vf;
 
 /// Guides: the documents of `docs/`, compiled with the crate so their examples are tested.
 pub mod guide {
-    #[doc = include_str!("../../../docs/writing-a-fixture.md")]
+    #[doc = include_str!("../docs/writing-a-fixture.md")]
     pub mod writing_a_fixture {}
-    #[doc = include_str!("../../../docs/tableau.md")]
+    #[doc = include_str!("../docs/tableau.md")]
     pub mod tableau {}
-    #[doc = include_str!("../../../docs/cisst-names.md")]
+    #[doc = include_str!("../docs/cisst-names.md")]
     pub mod cisst_names {}
 }
 
