@@ -107,6 +107,9 @@ impl Fixture for Broken {
     fn initialize(&mut self, _state: &State) -> Result<(), Error> {
         Ok(())
     }
+    fn reads(&self) -> Reads<'_> {
+        Reads::NOTHING
+    }
     fn size(&self, _state: &State) -> BlockSize {
         BlockSize::objective(1)
     }
@@ -122,6 +125,9 @@ struct Failing;
 impl Fixture for Failing {
     fn initialize(&mut self, _state: &State) -> Result<(), Error> {
         Ok(())
+    }
+    fn reads(&self) -> Reads<'_> {
+        Reads::NOTHING
     }
     fn size(&self, _state: &State) -> BlockSize {
         BlockSize::objective(1)
@@ -395,6 +401,9 @@ fn nan_slack_limit_from_a_fixture_is_named() {
         fn initialize(&mut self, _state: &State) -> Result<(), Error> {
             Ok(())
         }
+        fn reads(&self) -> Reads<'_> {
+            Reads::NOTHING
+        }
         fn size(&self, _state: &State) -> BlockSize {
             BlockSize::inequality(1).with_slacks(1)
         }
@@ -587,6 +596,9 @@ fn a_panicking_fixture_is_caught_and_named() {
         fn initialize(&mut self, _state: &State) -> Result<(), Error> {
             Ok(())
         }
+        fn reads(&self) -> Reads<'_> {
+            Reads::NOTHING
+        }
         fn size(&self, _state: &State) -> BlockSize {
             BlockSize::objective(1)
         }
@@ -627,6 +639,12 @@ fn offsets_are_recomputed_by_the_step() {
         fn initialize(&mut self, state: &State) -> Result<(), Error> {
             self.0 = Some(state.kinematics_id("tool")?);
             Ok(())
+        }
+        fn reads(&self) -> Reads<'_> {
+            Reads {
+                kinematics: self.0.as_slice(),
+                ..Reads::NOTHING
+            }
         }
         fn size(&self, _state: &State) -> BlockSize {
             BlockSize::objective(1)

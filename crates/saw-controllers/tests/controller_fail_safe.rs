@@ -31,6 +31,9 @@ impl Fixture for Asks {
     fn initialize(&mut self, _state: &State) -> Result<(), Error> {
         Ok(())
     }
+    fn reads(&self) -> Reads<'_> {
+        Reads::NOTHING
+    }
     fn size(&self, _state: &State) -> BlockSize {
         self.0
     }

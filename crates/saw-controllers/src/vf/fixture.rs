@@ -53,13 +53,15 @@ pub trait Fixture: Send {
     /// Fills the fixture's block (every entry is zero on entry). Upstream's UpdateData / FillInTableauRefs.
     fn update_data(&mut self, ctx: &Context<'_>, block: &mut Block<'_>) -> Result<(), Error>;
 
-    /// The state objects the fixture reads (resolved by [`initialize`](Self::initialize)). The controller
-    /// checks them for NaN and infinities before the fixture fills its block, and fails the cycle naming the
-    /// fixture if one holds a non-finite value. The default declares nothing; the rows the fixture writes are
-    /// checked in any case.
-    fn reads(&self) -> Reads<'_> {
-        Reads::NOTHING
-    }
+    /// The state objects the fixture reads (resolved by [`initialize`](Self::initialize)): every kinematics
+    /// whose frame, twist or Jacobian enters its rows (a reference frame too), every joint state it reads or
+    /// moves, every sensor it reads. The controller checks them for NaN and infinities before the fixture
+    /// fills its block, and fails the cycle naming the fixture and the object if one holds a non-finite
+    /// value. There is no default: a fixture states what it reads ([`Reads::NOTHING`] for one that reads
+    /// no state, such as a constant tableau), so that the check cannot be forgotten. Before `initialize`
+    /// has resolved the ids, a fixture returns what it has (typically nothing). The rows the fixture writes
+    /// are checked in any case.
+    fn reads(&self) -> Reads<'_>;
 }
 
 /// The state objects a fixture reads, as ids into the [`State`] (see [`Fixture::reads`]).

@@ -9,7 +9,7 @@ use nalgebra::Vector3;
 use nmr_control_optimizer::{BackendKind, ControlOptimizer, Error as OptError, Settings};
 use saw_controllers::geometry::set_linear_row;
 use saw_controllers::{
-    Block, BlockSize, Context, Error, Fixture, JointStateId, KinematicsId, State,
+    Block, BlockSize, Context, Error, Fixture, JointStateId, KinematicsId, Reads, State,
 };
 
 /// Objective: move the origin of a kinematics toward `target`,
@@ -38,6 +38,12 @@ impl Fixture for TrackPoint {
     fn initialize(&mut self, state: &State) -> Result<(), Error> {
         self.id = Some(state.kinematics_id(&self.kinematics)?);
         Ok(())
+    }
+    fn reads(&self) -> Reads<'_> {
+        Reads {
+            kinematics: self.id.as_slice(),
+            ..Reads::NOTHING
+        }
     }
     fn size(&self, _state: &State) -> BlockSize {
         BlockSize::objective(3 + 7)
@@ -84,6 +90,12 @@ impl Fixture for TrackJoints {
     fn initialize(&mut self, state: &State) -> Result<(), Error> {
         self.id = Some(state.joint_state_id("arm")?);
         Ok(())
+    }
+    fn reads(&self) -> Reads<'_> {
+        Reads {
+            joint_states: self.id.as_slice(),
+            ..Reads::NOTHING
+        }
     }
     fn size(&self, _state: &State) -> BlockSize {
         BlockSize::objective(7)

@@ -4,7 +4,7 @@
 
 use nalgebra::{Isometry3, Vector3};
 use nmr_control_optimizer::{Block, BlockSize, ControlOptimizer};
-use saw_controllers::{Context, Error, Fixture, KinematicsId, Mode, State};
+use saw_controllers::{Context, Error, Fixture, KinematicsId, Mode, Reads, State};
 
 pub use crate::common::reference_solve;
 use crate::common::{ArmState, run_cycle};
@@ -124,6 +124,12 @@ impl Fixture for Track {
         Ok(())
     }
 
+    fn reads(&self) -> Reads<'_> {
+        Reads {
+            kinematics: self.id.as_slice(),
+            ..Reads::NOTHING
+        }
+    }
     fn size(&self, _state: &State) -> BlockSize {
         BlockSize::objective(3 + 3 + 7)
     }
