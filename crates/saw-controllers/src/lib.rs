@@ -31,6 +31,6 @@ pub use state::{
     JointState, JointStateId, Kinematics, KinematicsId, KinematicsSource, SensorId, SensorValue,
     State,
 };
-pub use vf::{ConstantFixture, Context, Fixture, Mode, Reads, VfData, VfDataPiece};
+pub use vf::{ConstantFixture, Context, Fixture, Mode, Reads, Region, VfData, VfDataPiece};
 
 pub use nmr_control_optimizer::{Block, BlockSize, Rows};
