@@ -3,6 +3,11 @@
 //! it came and prove it never crossed.
 
 use nalgebra::{Isometry3, Vector3};
+use saw_controllers::fixtures::{
+    cylinder::Cylinder, joint_limits::JointLimits, mesh::MeshForbiddenRegion, plane::Plane,
+    rcm::Rcm,
+};
+use saw_controllers::{Controller, Fixture, Region};
 
 use crate::robot::Robot;
 use crate::scenario::{ConstraintKind, Scenario};
@@ -185,6 +190,24 @@ impl Boundary {
             }
             _ => return None,
         })
+    }
+
+    /// The clearance the boundary's fixture in `controller` reported for its last cycle (the one query
+    /// of [`Region`]: the same signed distance, computed by the fixture from the state it read), or `None`
+    /// for a fixture without it (joint velocity limits) or before the first cycle. [`distance`](Self::distance)
+    /// stays the run's independent measurement.
+    pub fn fixture_clearance(&self, controller: &Controller) -> Option<f64> {
+        fn query<F: Fixture + Region + 'static>(c: &Controller, name: &str) -> Option<Option<f64>> {
+            c.get::<F>(name).map(Region::clearance)
+        }
+        let n = self.name.as_str();
+        let c = controller;
+        query::<Plane>(c, n)
+            .or_else(|| query::<Cylinder>(c, n))
+            .or_else(|| query::<MeshForbiddenRegion>(c, n))
+            .or_else(|| query::<Rcm>(c, n))
+            .or_else(|| query::<JointLimits>(c, n))
+            .flatten()
     }
 
     /// The signed distance of the robot to this boundary: `tool` is the tool frame, q and qdot the joints'.
