@@ -286,8 +286,9 @@ fn an_unplottable_run_still_ends_with_its_report() {
     )
     .unwrap();
     assert_eq!(r.failed_cycles, 50);
+    // The first fixture in file order that reads the tool: the follow (every fixture declares its reads).
     assert!(
-        r.named_fixtures.iter().any(|n| n == "table"),
+        r.named_fixtures.iter().any(|n| n == "operator"),
         "{:?}",
         r.named_fixtures
     );
