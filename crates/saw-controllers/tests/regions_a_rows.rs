@@ -106,13 +106,15 @@ fn assert_row(
             f.a[row][j]
         );
     }
-    // The recovery rule: the damper outside the band, inside it a push-out of at most rate dt + l per
-    // cycle (FILL_DT the period of `fill` in these tests, l the row's user slack limit).
+    // The recovery rule: the damper down to the depth l / gain the user's slack allows (l its limit, the
+    // slack's coefficient 1), past it a push-out on the hard gap h = gap + l / gain of at most rate dt per
+    // cycle (FILL_DT the period of `fill` in these tests).
     let gap = g(q) - margin;
-    let want = if gap >= 0.0 {
+    let hard = gap + slack_limit / gain;
+    let want = if hard >= 0.0 {
         -gain * gap
     } else {
-        (gain * -gap).min(rate * FILL_DT + slack_limit)
+        (gain * -hard).min(rate * FILL_DT)
     };
     assert!(
         (f.b[row] - want).abs() < 1e-12,
@@ -225,8 +227,11 @@ fn polytope_rows_are_the_face_distance_gradients() {
             let nn = normals[i].norm();
             let g = |q: &[f64]| offsets[i] / nn - normals[i].dot(&tip(q)) / nn;
             assert_row(&f, i, &g, &q, 0.5, 0.02, CART, 0.01);
+            // The row's own user slack, taken off when the face is past the depth l / gain it allows.
+            let past = g(&q) - 0.02 + 0.01 / 0.5 < 0.0;
             for j in 0..3 {
-                assert_eq!(f.a_slack[i][j], if i == j { 1.0 } else { 0.0 });
+                let own = if past { 0.0 } else { 1.0 };
+                assert_eq!(f.a_slack[i][j], if i == j { own } else { 0.0 });
             }
             // The recovery slack (a fourth column, when some face is inside): coefficient p = the row's
             // push-out on inside rows, 0 elsewhere.

@@ -104,11 +104,12 @@ fn velocity_mode_scales_the_x_coefficients_by_dt() {
     let scaled: Vec<f64> = inc.a[0].iter().map(|x| x * dt).collect();
     assert_close(&vel.a[0], &scaled, 1e-15, "velocity row");
     assert_eq!(vel.b, inc.b);
-    // The user's slack (coefficient gain = 1), then the recovery slack (the axis is outside the cone: its
-    // coefficient is the row's push-out, min(gain (-g), rate dt + gain l)).
-    assert_eq!(inc.a_slack[0][0], 1.0);
+    // The axis is 0.2 rad outside the cone, past the 0.1 rad its slack allows: the user's slack comes off
+    // the row and the recovery slack's coefficient is the push-out on the hard gap h = g + l,
+    // min(gain (-h), rate dt).
+    assert_eq!(inc.a_slack[0][0], 0.0);
     assert_eq!(inc.a_slack[0][1], inc.b[0]);
-    assert!((inc.b[0] - (0.1 * dt + 0.1)).abs() < 1e-15);
+    assert!((inc.b[0] - 0.1 * dt).abs() < 1e-15);
     assert_eq!((inc.slack_costs[0], inc.slack_limits[0]), (2.0, 0.1));
     assert_eq!(inc.slack_limits[1], 1.0);
 }

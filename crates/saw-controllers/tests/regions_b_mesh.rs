@@ -10,6 +10,7 @@ use parry3d_f64::math::Vector as PVector;
 use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::Triangle;
 use regions_b_support::{CONFIGS, Track, arm_with_tool, assert_close, fill, simulate};
+use saw_controllers::fixtures::kit::RECOVERY_SLACK_COST;
 use saw_controllers::fixtures::mesh::MeshForbiddenRegion;
 use saw_controllers::{Error, Fixture, Mode};
 
@@ -256,7 +257,10 @@ fn rows_come_and_go_and_are_capped() {
     assert_eq!(f.a.len(), 4 + 6);
     assert!((f.b[0] - 0.02 * 0.01).abs() < 1e-15);
     assert_eq!(f.a_slack[0], vec![0.02 * 0.01]);
-    assert_eq!((f.slack_costs[0], f.slack_limits[0]), (1e3, 1.0));
+    assert_eq!(
+        (f.slack_costs[0], f.slack_limits[0]),
+        (RECOVERY_SLACK_COST, 1.0)
+    );
     assert!(
         f.b[1..4].iter().all(|&b| b <= 0.0),
         "side rows hold at x = 0"
