@@ -229,6 +229,8 @@ fn joint_faster_than_its_velocity_limit_slows_at_the_acceleration_limit() {
             let a_max = 10.0;
             let mut q = 0.0;
             let mut c = Controller::new(1, mode, one_joint(q, 2.0));
+            // The last command was 2 rad/s (what both the acceleration and the speed limits read).
+            c.state_mut().set_commanded_velocities(&[2.0]);
             // A target far ahead pulls the joint on (gain 0.1 of a 10 rad error: 1 rad per cycle asked).
             let target = JointPosition::new("j", &[10.0])
                 .unwrap()
