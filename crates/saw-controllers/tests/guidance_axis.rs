@@ -1,5 +1,8 @@
 //! StayOnAxis and FixOrientation: rows against finite differences on the arm (with a tool-point offset),
 //! closed loops onto the axis / to the orientation, the upstream bugs' absence, and validation.
+//!
+//! (The fixtures are built without the default speed cap, `with_max_speed(+inf)`: these tests check
+//! the uncapped math, rows against finite differences and convergence at the gain's rate.)
 mod common;
 mod guidance_support;
 
@@ -89,6 +92,8 @@ fn stay_on_axis_rows_match_finite_differences() {
         let arm = arm_with_tool(&q);
         let mut f = StayOnAxis::new("tool", P_A, axis * 3.0)
             .unwrap()
+            .with_max_speed(f64::INFINITY)
+            .unwrap()
             .with_weight(w)
             .unwrap()
             .with_gain(k)
@@ -135,6 +140,8 @@ fn stay_on_axis_drives_the_tool_point_onto_the_axis_and_lets_it_slide() {
     let axis = Vector3::new(0.0, 1.0, 0.2).normalize();
     let mut arm = arm_with_tool(&Q_HOME);
     let mut f = StayOnAxis::new("tool", P_A, axis)
+        .unwrap()
+        .with_max_speed(f64::INFINITY)
         .unwrap()
         .with_weight(10.0)
         .unwrap();
@@ -196,7 +203,10 @@ fn stay_on_axis_drives_the_tool_point_onto_the_axis_and_lets_it_slide() {
 #[test]
 fn stay_on_axis_velocity_mode_gives_the_same_motion() {
     let arm = arm_with_tool(&CONFIGS[1]);
-    let mut f = StayOnAxis::new("tool", P_A, Vector3::z()).unwrap();
+    let mut f = StayOnAxis::new("tool", P_A, Vector3::z())
+        .unwrap()
+        .with_max_speed(f64::INFINITY)
+        .unwrap();
     let mut damp = Damping::new(7, 0.05).unwrap();
     f.initialize(&arm.state).unwrap();
     let dt = 0.003;
@@ -394,16 +404,23 @@ fn axis_fixtures_validate_parameters() {
     assert!(invalid(
         StayOnAxis::new("tool", P_A, Vector3::z())
             .unwrap()
+            .with_max_speed(f64::INFINITY)
+            .unwrap()
             .with_gain(0.0)
             .unwrap_err()
     ));
     assert!(invalid(
         StayOnAxis::new("tool", P_A, Vector3::z())
             .unwrap()
+            .with_max_speed(f64::INFINITY)
+            .unwrap()
             .with_weight(f64::NAN)
             .unwrap_err()
     ));
-    let f = StayOnAxis::new("tool", P_A, Vector3::new(0.0, 0.0, -7.0)).unwrap();
+    let f = StayOnAxis::new("tool", P_A, Vector3::new(0.0, 0.0, -7.0))
+        .unwrap()
+        .with_max_speed(f64::INFINITY)
+        .unwrap();
     assert_eq!(f.axis(), Vector3::new(0.0, 0.0, -1.0));
     assert!(invalid(
         FixOrientation::align_axis("flange", Vector3::zeros(), Vector3::z()).unwrap_err()
@@ -421,7 +438,10 @@ fn axis_fixtures_validate_parameters() {
     ));
 
     let mut arm = ArmState::new(&Q_HOME);
-    let mut f = StayOnAxis::new("tool", P_A, Vector3::z()).unwrap();
+    let mut f = StayOnAxis::new("tool", P_A, Vector3::z())
+        .unwrap()
+        .with_max_speed(f64::INFINITY)
+        .unwrap();
     assert!(matches!(f.initialize(&arm.state), Err(Error::UnknownKinematics(n)) if n == "tool"));
     let mut g = FixOrientation::new("flange", UnitQuaternion::identity()).unwrap();
     g.initialize(&arm.state).unwrap();

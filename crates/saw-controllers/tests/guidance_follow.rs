@@ -1,5 +1,8 @@
 //! Follow: rows against finite differences of the arm's forward kinematics, convergence to reachable targets,
 //! the step cap, the modes, and parameter validation.
+//!
+//! (The fixtures are built without the default speed cap, `with_max_speed(+inf)`: these tests check
+//! the uncapped math, rows against finite differences and convergence at the gain's rate.)
 mod common;
 mod guidance_support;
 
@@ -53,6 +56,8 @@ fn rows_match_finite_differences_of_the_pose() {
         let arm = ArmState::new(&q);
         let mut follow = Follow::to_pose("flange", target_pose(), CartesianRows::Full)
             .unwrap()
+            .with_max_speed(f64::INFINITY, f64::INFINITY)
+            .unwrap()
             .with_weight(w)
             .unwrap()
             .with_gain(k)
@@ -95,7 +100,10 @@ fn linear_and_angular_rows_pick_the_jacobian_rows() {
     let arm = ArmState::new(&CONFIGS[1]);
     let jac = arm.state.kinematics(arm.flange).jacobian.clone();
     for (rows, first) in [(CartesianRows::Linear, 0), (CartesianRows::Angular, 3)] {
-        let mut f = Follow::to_pose("flange", target_pose(), rows).unwrap();
+        let mut f = Follow::to_pose("flange", target_pose(), rows)
+            .unwrap()
+            .with_max_speed(f64::INFINITY, f64::INFINITY)
+            .unwrap();
         f.initialize(&arm.state).unwrap();
         let mut opt = ControlOptimizer::new(7);
         let t = fill(
@@ -140,7 +148,10 @@ fn converges_to_a_reachable_pose() {
     let q_target = [0.4, -0.1, 0.3, -1.7, 0.3, 1.9, 0.2];
     let (goal, _) = arm_kinematics(&q_target);
     let mut arm = ArmState::new(&Q_HOME);
-    let mut follow = Follow::to_pose("flange", goal, CartesianRows::Full).unwrap();
+    let mut follow = Follow::to_pose("flange", goal, CartesianRows::Full)
+        .unwrap()
+        .with_max_speed(f64::INFINITY, f64::INFINITY)
+        .unwrap();
     follow.initialize(&arm.state).unwrap();
     let errors = drive(&mut follow, &mut arm, 12);
     assert!(
@@ -168,6 +179,8 @@ fn converges_with_a_gain_geometrically() {
     let mut arm = ArmState::new(&Q_HOME);
     let mut follow = Follow::to_pose("flange", goal, CartesianRows::Full)
         .unwrap()
+        .with_max_speed(f64::INFINITY, f64::INFINITY)
+        .unwrap()
         .with_gain(0.3)
         .unwrap();
     follow.initialize(&arm.state).unwrap();
@@ -183,7 +196,10 @@ fn converges_with_a_gain_geometrically() {
 fn position_only_follow_reaches_the_point() {
     let goal = Isometry3::translation(0.3, 0.3, 0.6);
     let mut arm = ArmState::new(&Q_HOME);
-    let mut follow = Follow::to_pose("flange", goal, CartesianRows::Linear).unwrap();
+    let mut follow = Follow::to_pose("flange", goal, CartesianRows::Linear)
+        .unwrap()
+        .with_max_speed(f64::INFINITY, f64::INFINITY)
+        .unwrap();
     follow.initialize(&arm.state).unwrap();
     drive(&mut follow, &mut arm, 15);
     let p = arm.state.kinematics(arm.flange).position();
@@ -204,7 +220,9 @@ fn follows_a_target_kinematics_with_an_offset() {
         Translation3::new(0.0, 0.0, 0.1),
         UnitQuaternion::from_euler_angles(0.0, 0.0, 0.5),
     );
-    let mut follow = Follow::to_kinematics("flange", "goal", CartesianRows::Full);
+    let mut follow = Follow::to_kinematics("flange", "goal", CartesianRows::Full)
+        .with_max_speed(f64::INFINITY, f64::INFINITY)
+        .unwrap();
     follow.set_target(offset).unwrap();
     follow.initialize(&arm.state).unwrap();
     let target = follow.target_pose(&arm.state).unwrap();
@@ -222,6 +240,8 @@ fn the_step_cap_bounds_each_cycle() {
     let mut arm = ArmState::new(&Q_HOME);
     let (cap_p, cap_r) = (0.01, 0.02);
     let mut follow = Follow::to_pose("flange", goal, CartesianRows::Full)
+        .unwrap()
+        .with_max_speed(f64::INFINITY, f64::INFINITY)
         .unwrap()
         .with_max_step(cap_p, cap_r)
         .unwrap();
@@ -268,6 +288,8 @@ fn velocity_mode_gives_the_same_motion() {
     let arm = ArmState::new(&CONFIGS[2]);
     let mut follow = Follow::to_pose("flange", target_pose(), CartesianRows::Full)
         .unwrap()
+        .with_max_speed(f64::INFINITY, f64::INFINITY)
+        .unwrap()
         .with_gain(0.2)
         .unwrap();
     let mut damp = Damping::new(7, 1e-2).unwrap();
@@ -295,7 +317,12 @@ fn velocity_mode_gives_the_same_motion() {
 fn parameters_are_validated() {
     let t = target_pose();
     let bad = |r: Result<Follow, Error>| matches!(r, Err(Error::InvalidParameter { .. }));
-    let f = || Follow::to_pose("flange", t, CartesianRows::Full).unwrap();
+    let f = || {
+        Follow::to_pose("flange", t, CartesianRows::Full)
+            .unwrap()
+            .with_max_speed(f64::INFINITY, f64::INFINITY)
+            .unwrap()
+    };
     assert!(bad(f().with_gain(0.0)));
     assert!(bad(f().with_gain(1.5)));
     assert!(bad(f().with_gain(f64::NAN)));
@@ -317,12 +344,20 @@ fn parameters_are_validated() {
 #[test]
 fn names_state_and_sizes_are_checked() {
     let mut arm = ArmState::new(&Q_HOME);
-    let mut f = Follow::to_pose("nowhere", target_pose(), CartesianRows::Full).unwrap();
+    let mut f = Follow::to_pose("nowhere", target_pose(), CartesianRows::Full)
+        .unwrap()
+        .with_max_speed(f64::INFINITY, f64::INFINITY)
+        .unwrap();
     assert!(matches!(f.initialize(&arm.state), Err(Error::UnknownKinematics(n)) if n == "nowhere"));
-    let mut f = Follow::to_kinematics("flange", "missing", CartesianRows::Full);
+    let mut f = Follow::to_kinematics("flange", "missing", CartesianRows::Full)
+        .with_max_speed(f64::INFINITY, f64::INFINITY)
+        .unwrap();
     assert!(matches!(f.initialize(&arm.state), Err(Error::UnknownKinematics(n)) if n == "missing"));
 
-    let mut f = Follow::to_pose("flange", target_pose(), CartesianRows::Full).unwrap();
+    let mut f = Follow::to_pose("flange", target_pose(), CartesianRows::Full)
+        .unwrap()
+        .with_max_speed(f64::INFINITY, f64::INFINITY)
+        .unwrap();
     let mut opt = ControlOptimizer::new(7);
     let c = ctx(&arm.state, Mode::JointIncrement, 0.01);
     assert!(matches!(
@@ -377,7 +412,10 @@ fn closed_loop_through_the_optimizer_backends() {
     let (goal, _) = arm_kinematics(&q_target);
     for backend in [BackendKind::ActiveSet, BackendKind::Clarabel] {
         let mut arm = ArmState::new(&Q_HOME);
-        let mut follow = Follow::to_pose("flange", goal, CartesianRows::Full).unwrap();
+        let mut follow = Follow::to_pose("flange", goal, CartesianRows::Full)
+            .unwrap()
+            .with_max_speed(f64::INFINITY, f64::INFINITY)
+            .unwrap();
         let mut damp = Damping::new(7, 1e-3).unwrap();
         follow.initialize(&arm.state).unwrap();
         damp.initialize(&arm.state).unwrap();

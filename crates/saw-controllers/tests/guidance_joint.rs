@@ -1,4 +1,7 @@
 //! JointPosition, JointVelocity and Damping: exact rows, closed loops, modes, selections and validation.
+//!
+//! (The Follow here is built without its default speed cap, `with_max_speed(+inf)`: the test checks
+//! the uncapped math.)
 mod common;
 mod guidance_support;
 
@@ -135,7 +138,10 @@ fn joint_velocity_rows_and_modes() {
 fn damping_regularises_and_trades_off() {
     let arm = ArmState::new(&Q_HOME);
     let goal = nalgebra::Isometry3::translation(0.35, 0.15, 0.55);
-    let mut follow = Follow::to_pose("flange", goal, CartesianRows::Linear).unwrap();
+    let mut follow = Follow::to_pose("flange", goal, CartesianRows::Linear)
+        .unwrap()
+        .with_max_speed(f64::INFINITY, f64::INFINITY)
+        .unwrap();
     follow.initialize(&arm.state).unwrap();
     let jac = arm
         .state

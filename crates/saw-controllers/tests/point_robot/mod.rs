@@ -23,7 +23,7 @@ pub fn point_state(p: Vector3<f64>) -> State {
     s
 }
 
-/// A point robot under a controller: a Follow "target" capped at `max_step` metres per cycle, the fixture
+/// A point robot under a controller: a Follow "target" capped at `max_step` metres per cycle (only), the fixture
 /// "region", and (when `v_max` is given) joint velocity limits "speed" of v_max m/s per axis.
 pub struct PointLoop {
     pub controller: Controller,
@@ -48,6 +48,9 @@ impl PointLoop {
         )
         .unwrap()
         .with_max_step(max_step, f64::INFINITY)
+        .unwrap()
+        // The step cap is the test's: no default speed cap on top of it.
+        .with_max_speed(f64::INFINITY, f64::INFINITY)
         .unwrap();
         c.add("target", follow).unwrap();
         c.add("region", region).unwrap();
