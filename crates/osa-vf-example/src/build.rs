@@ -138,6 +138,9 @@ fn add_one(
             if let Some(m) = p.max_step {
                 f = f.with_max_step(m, f64::INFINITY)?;
             }
+            if let Some(v) = p.max_speed {
+                f = f.with_max_speed(v, f64::INFINITY)?;
+            }
             controller.add(name, f)?;
         }
         ConstraintKind::Damping(p) => {
@@ -157,8 +160,12 @@ fn add_one(
             controller.add(name, f)?;
         }
         ConstraintKind::StayOnAxis(p) => {
-            let f = fixtures::stay_on_axis::StayOnAxis::new(&p.kinematics, v(p.point), v(p.axis))?
-                .with_weight(p.weight)?;
+            let mut f =
+                fixtures::stay_on_axis::StayOnAxis::new(&p.kinematics, v(p.point), v(p.axis))?
+                    .with_weight(p.weight)?;
+            if let Some(s) = p.max_speed {
+                f = f.with_max_speed(s)?;
+            }
             controller.add(name, f)?;
         }
         ConstraintKind::SensorCompliance(p) => {

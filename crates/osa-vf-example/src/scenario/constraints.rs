@@ -151,6 +151,9 @@ pub struct FollowParams {
     /// Largest step per cycle (m), if any.
     #[serde(default)]
     pub max_step: Option<f64>,
+    /// Largest speed toward the target (m/s); the fixture's default (0.1 m/s) when absent.
+    #[serde(default)]
+    pub max_speed: Option<f64>,
 }
 fn target() -> String {
     "target".into()
@@ -195,6 +198,9 @@ pub struct StayOnAxisParams {
     /// Weight w.
     #[serde(default = "one")]
     pub weight: f64,
+    /// Largest speed toward the axis (m/s); the fixture's default (0.1 m/s) when absent.
+    #[serde(default)]
+    pub max_speed: Option<f64>,
 }
 
 /// `sensor_compliance`: minimise w |J_p dq - K f dt| with the admittance K = k_along a a^T +
