@@ -8,17 +8,19 @@ use crate::{Constraint, ProblemRef, Solution, Status};
 /// Relative threshold on a dual of the infeasibility certificate for its row to be named.
 pub(super) const CERTIFICATE_TOLERANCE: f64 = 1e-7;
 
+/// A certificate is believed when its Farkas radius (see [`farkas_radius`]) is this many times the distance
+/// of the farthest row's hyperplane from the origin: it then rules out every point that far beyond the data's
+/// own scale. The certificates of genuinely infeasible problems clear it by orders of magnitude; the false
+/// ones Clarabel has been seen to return after a single iteration, with right-hand sides of very different
+/// sizes, are about at that scale (they rule out nothing beyond the rows' own distances).
+const FARKAS_MARGIN: f64 = 1e4;
+
 impl ClarabelSolver {
-    /// Names the rows of Clarabel's infeasibility certificate (and the equality rows of a least-squares
-    /// residual certificate when the equalities alone are contradictory).
-    ///
-    /// An interior-point certificate y (K^T y = 0, b^T y < 0 in Clarabel's form) is dense: rows that play no
-    /// part carry tiny duals. The rows whose weighted dual y_i ||k_i|| is above 1e-5 of the largest are named
-    /// when that pruned certificate is still valid (its residual ||sum y_i k_i|| below 1e-6 of
-    /// sum |y_i| ||k_i|| and its b^T y still negative), otherwise every row above 1e-7 of the largest.
-    /// Turns `out` into a proven contradiction: Clarabel's infeasibility certificate z names the rows, x is
-    /// zero, and the status says whether the equalities were contradictory too (`eq`, their projection, is
-    /// there).
+    /// Turns `out` into a proven contradiction when Clarabel's infeasibility certificate z holds on the
+    /// original data (its Farkas radius is at least [`FARKAS_MARGIN`] times the data's scale): z names the
+    /// rows, x is zero, and the status says whether the equalities were contradictory too (`eq`, their
+    /// projection, is there). Returns false, with `out` untouched, when the certificate does not hold: the
+    /// caller then treats the claim as unproven (another tuning, the feasibility LP, or the iteration limit).
     pub(super) fn report_contradiction(
         &self,
         p: ProblemRef<'_>,
@@ -26,7 +28,15 @@ impl ClarabelSolver {
         eq: Option<&(Vec<f64>, Vec<f64>)>,
         iterations: usize,
         out: &mut Solution,
-    ) {
+    ) -> bool {
+        let f: Vec<f64> = match eq {
+            Some((proj, _)) => proj.clone(),
+            None => (0..p.f.nrows()).map(|i| p.f[i]).collect(),
+        };
+        let (radius, scale) = farkas_radius(p, &f, z);
+        if radius <= FARKAS_MARGIN * scale {
+            return false;
+        }
         out.reset(p.num_vars(), p.a.nrows(), p.e.nrows());
         out.iterations = iterations;
         out.status = if eq.is_some() {
@@ -36,8 +46,16 @@ impl ClarabelSolver {
         };
         self.certificate(p, z, eq.map(|e| &e.1[..]), out);
         out.objective = p.objective(out.x.as_ref());
+        true
     }
 
+    /// Names the rows of Clarabel's infeasibility certificate (and the equality rows of a least-squares
+    /// residual certificate when the equalities alone are contradictory).
+    ///
+    /// An interior-point certificate y (K^T y = 0, b^T y < 0 in Clarabel's form) is dense: rows that play no
+    /// part carry tiny duals. The rows whose weighted dual y_i ||k_i|| is above 1e-5 of the largest are named
+    /// when that pruned certificate is still valid (its residual ||sum y_i k_i|| below 1e-6 of
+    /// sum |y_i| ||k_i|| and its b^T y still negative), otherwise every row above 1e-7 of the largest.
     pub(super) fn certificate(
         &self,
         p: ProblemRef<'_>,
@@ -135,4 +153,72 @@ impl ClarabelSolver {
             }
         }
     }
+}
+
+/// How strongly Clarabel's dual vector `z` (stacked E rows, A rows, lower rows, upper rows, in Clarabel's
+/// form K z + s = h) proves the rows of `p` (equalities' right-hand side `f`) infeasible, measured on the
+/// original data: the radius rho = -h^T y / ||K^T y||_inf, with y the duals of the nonnegative cone clipped
+/// at zero. Every point that satisfies the rows has ||x||_1 >= rho (y^T s >= 0 gives (K^T y)^T x <= h^T y),
+/// so a large radius proves the claim for every point of a plausible size, and a radius of zero (h^T y >= 0)
+/// proves nothing. Returns rho and the scale it is judged against: the largest distance of a row's
+/// hyperplane from the origin, |h_i| / ||k_i||.
+pub(super) fn farkas_radius(p: ProblemRef<'_>, f: &[f64], z: &[f64]) -> (f64, f64) {
+    let n = p.num_vars();
+    let (me, ma) = (p.e.nrows(), p.a.nrows());
+    let mut r = vec![0.0; n];
+    let mut hy = 0.0;
+    let mut scale: f64 = 0.0;
+    let mut reach = |rhs: f64, norm: f64| {
+        if norm > 0.0 {
+            scale = scale.max(rhs.abs() / norm);
+        }
+    };
+    for i in 0..me {
+        let y = z[i];
+        let mut nrm = 0.0;
+        for (j, rj) in r.iter_mut().enumerate() {
+            *rj += y * p.e[(i, j)];
+            nrm += p.e[(i, j)].powi(2);
+        }
+        hy += y * f[i];
+        reach(f[i], nrm.sqrt());
+    }
+    for i in 0..ma {
+        let y = z[me + i].max(0.0);
+        let mut nrm = 0.0;
+        for (j, rj) in r.iter_mut().enumerate() {
+            *rj -= y * p.a[(i, j)];
+            nrm += p.a[(i, j)].powi(2);
+        }
+        hy -= y * p.b[i];
+        reach(p.b[i], nrm.sqrt());
+    }
+    let mut k = me + ma;
+    for j in 0..n {
+        if p.lower[j].is_finite() {
+            let y = z[k].max(0.0);
+            r[j] -= y;
+            hy -= y * p.lower[j];
+            reach(p.lower[j], 1.0);
+            k += 1;
+        }
+    }
+    for j in 0..n {
+        if p.upper[j].is_finite() {
+            let y = z[k].max(0.0);
+            r[j] += y;
+            hy += y * p.upper[j];
+            reach(p.upper[j], 1.0);
+            k += 1;
+        }
+    }
+    let rmax = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let radius = if hy >= 0.0 || !hy.is_finite() {
+        0.0
+    } else if rmax == 0.0 {
+        f64::INFINITY
+    } else {
+        -hy / rmax
+    };
+    (radius, scale)
 }

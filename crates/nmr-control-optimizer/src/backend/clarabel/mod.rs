@@ -73,9 +73,29 @@
 //! and bounds, no objective); in a sweep of random infeasible problems the LP also proved the ones with an
 //! objective that had ended in the iteration limit.
 //!
+//! # Certificates are verified
+//!
+//! Every infeasibility certificate Clarabel returns (first solve, the min ||z||^2 check, the feasibility LP)
+//! is checked on the original data before it is believed: with y its duals (those of the nonnegative cone
+//! clipped at zero) and K z + s = h Clarabel's form of the rows, every point satisfying the rows has
+//! ||z||_1 >= rho = -h^T y / ||K^T y||_inf. The claim is taken only when rho is at least 1e4 times the
+//! largest distance of a row's hyperplane from the origin (|h_i| / ||k_i||); otherwise it is unproven
+//! (`IterationLimit`), and the retries below run. Seen: right-hand sides from 0.4 to 1e6 with the optimum
+//! near 1e7, `PrimalInfeasible` after one iteration with rho about 1.3 times that distance (and the same
+//! without equilibration); the certificates of genuinely infeasible problems clear the bar by orders of
+//! magnitude.
+//!
+//! # Rescaled retry
+//!
+//! A solve still unproven after the attempts above, whose right-hand sides' scale sigma (that largest
+//! distance, as a power of two) is not 1, is solved once more in the units x = sigma x': every right-hand
+//! side, bound and d divided by sigma, the matrices unchanged (the same solution set, exactly scaled); x and
+//! the multipliers are scaled back. Its answer is taken when proven.
+//!
 //! # Contradictions
 //!
-//! The equalities are checked first with a least-squares solve (thin SVD of E): when E z = f is inconsistent,
+//! The equalities are checked first: rows that, normalised, have full row rank are consistent; otherwise a
+//! least-squares solve (thin SVD of E) decides. When E z = f is inconsistent,
 //! f is replaced by its projection onto range(E), so that z minimises ||E z - f|| first (as LSEI's MODE 1),
 //! and the status becomes [`Status::ContradictoryEqualities`] or, when the rest is still infeasible,
 //! [`Status::ContradictoryBoth`]. The equality rows with a nonzero residual form their certificate
@@ -118,7 +138,7 @@ use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
 use certificate::CERTIFICATE_TOLERANCE;
 use conic::{Objective, Rows, Tuning, col_to_vec, run};
 use polish::polish;
-use residuals::{all_finite, cone_rows, stationarity};
+use residuals::{all_finite, cone_rows, rhs_scale, stationarity};
 use subspaces::{deficient_row_space, equality_projection};
 
 /// A row counts as active when its normalised slack is below this.
@@ -176,11 +196,37 @@ impl ClarabelSolver {
             return Ok(());
         }
 
-        self.attempt(p, s, &f_used, eq.as_ref(), Tuning::DEFAULT, out)?;
+        self.solve_as_given(p, s, &f_used, eq.as_ref(), out)?;
+        // Still unproven, with right-hand sides far from 1: once more in units of their scale (see the
+        // module docs, Rescaled retry).
+        let sigma = rhs_scale(p);
+        if out.status == Status::IterationLimit && sigma != 1.0 {
+            let mut retry = Solution::default();
+            self.solve_rescaled(p, s, sigma, &mut retry)?;
+            let iterations = out.iterations + retry.iterations;
+            if retry.status != Status::IterationLimit {
+                std::mem::swap(out, &mut retry);
+            }
+            out.iterations = iterations;
+        }
+        Ok(())
+    }
+
+    /// The attempts on the problem as given: the default tuning, the retry without equilibration and the
+    /// feasibility LP, each only while the answer is unproven.
+    fn solve_as_given(
+        &mut self,
+        p: ProblemRef<'_>,
+        s: &Settings,
+        f_used: &[f64],
+        eq: Option<&(Vec<f64>, Vec<f64>)>,
+        out: &mut Solution,
+    ) -> Result<(), Error> {
+        self.attempt(p, s, f_used, eq, Tuning::DEFAULT, out)?;
         // Unproven: once more without equilibration (see the module docs, Retry).
         if out.status == Status::IterationLimit {
             let mut retry = Solution::default();
-            self.attempt(p, s, &f_used, eq.as_ref(), Tuning::RETRY, &mut retry)?;
+            self.attempt(p, s, f_used, eq, Tuning::RETRY, &mut retry)?;
             let iterations = out.iterations + retry.iterations;
             if retry.status != Status::IterationLimit {
                 std::mem::swap(out, &mut retry);
@@ -189,8 +235,49 @@ impl ClarabelSolver {
         }
         // Still unproven: the feasibility problem as a linear program (see the module docs, Feasibility LP).
         if out.status == Status::IterationLimit && cone_rows(p) > 0 {
-            self.feasibility_lp(p, s, &f_used, eq.as_ref(), out)?;
+            self.feasibility_lp(p, s, f_used, eq, out)?;
         }
+        Ok(())
+    }
+
+    /// Solves `p` in the units x = sigma x' (sigma a power of two): every right-hand side, bound and d
+    /// divided by sigma, the matrices unchanged, so the solution set scales exactly and the objective by
+    /// 1/sigma^2. x and the multipliers are scaled back (the objective is evaluated on `p`).
+    fn solve_rescaled(
+        &mut self,
+        p: ProblemRef<'_>,
+        s: &Settings,
+        sigma: f64,
+        out: &mut Solution,
+    ) -> Result<(), Error> {
+        let scaled = |c: faer::ColRef<'_, f64>| Col::from_fn(c.nrows(), |i| c[i] / sigma);
+        let (d, b, f) = (scaled(p.d), scaled(p.b), scaled(p.f));
+        let (lower, upper) = (scaled(p.lower), scaled(p.upper));
+        let q = ProblemRef {
+            d: d.as_ref(),
+            b: b.as_ref(),
+            f: f.as_ref(),
+            lower: lower.as_ref(),
+            upper: upper.as_ref(),
+            ..p
+        };
+        let eq = equality_projection(q, s);
+        let f_used: Vec<f64> = match &eq {
+            Some((proj, _)) => proj.clone(),
+            None => col_to_vec(q.f),
+        };
+        self.solve_as_given(q, s, &f_used, eq.as_ref(), out)?;
+        for v in [
+            &mut out.x,
+            &mut out.inequality_multipliers,
+            &mut out.equality_multipliers,
+            &mut out.bound_multipliers,
+        ] {
+            for j in 0..v.nrows() {
+                v[j] *= sigma;
+            }
+        }
+        out.objective = p.objective(out.x.as_ref());
         Ok(())
     }
 
@@ -218,8 +305,9 @@ impl ClarabelSolver {
                     if all_finite(&lp.z) =>
                 {
                     let iterations = out.iterations;
-                    self.report_contradiction(p, &lp.z, eq, iterations, out);
-                    return Ok(());
+                    if self.report_contradiction(p, &lp.z, eq, iterations, out) {
+                        return Ok(());
+                    }
                 }
                 // Feasible, as far as Clarabel can tell: nothing to prove.
                 SolverStatus::Solved => return Ok(()),
@@ -289,7 +377,11 @@ impl ClarabelSolver {
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
                 if cone_rows > 0 =>
             {
-                self.report_contradiction(p, &first.z, eq, first.iterations, out);
+                if !self.report_contradiction(p, &first.z, eq, first.iterations, out) {
+                    // A certificate that does not hold on the original data proves nothing.
+                    out.status = Status::IterationLimit;
+                    out.objective = p.objective(out.x.as_ref());
+                }
                 return Ok(());
             }
             SolverStatus::Solved
@@ -381,8 +473,9 @@ impl ClarabelSolver {
                     ) && all_finite(&check.z)
                     {
                         let iterations = first.iterations + check.iterations;
-                        self.report_contradiction(p, &check.z, eq, iterations, out);
-                        return Ok(());
+                        if self.report_contradiction(p, &check.z, eq, iterations, out) {
+                            return Ok(());
+                        }
                     }
                 }
             }

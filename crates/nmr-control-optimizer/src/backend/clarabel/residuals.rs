@@ -2,6 +2,7 @@
 
 use faer::{Col, MatRef};
 
+use super::subspaces::row_norm;
 use crate::{ProblemRef, Solution};
 
 /// The number of rows in the nonnegative cone: inequalities and finite bounds.
@@ -55,4 +56,30 @@ pub(super) fn stationarity(p: ProblemRef<'_>, out: &Solution) -> (f64, f64) {
         worst = worst.max((g - h).abs());
     }
     (worst, scale)
+}
+
+/// The scale of the constraints' right-hand sides as a power of two: the largest distance of a row's
+/// hyperplane from the origin (|b_i| / ||a_i||, |f_i| / ||e_i||, |bound|), rounded to the nearest power of
+/// two, or 1 when there is none (or it is not a normal number).
+pub(super) fn rhs_scale(p: ProblemRef<'_>) -> f64 {
+    let mut scale: f64 = 0.0;
+    let mut reach = |rhs: f64, norm: f64| {
+        if norm > 0.0 && rhs.is_finite() {
+            scale = scale.max(rhs.abs() / norm);
+        }
+    };
+    for i in 0..p.a.nrows() {
+        reach(p.b[i], row_norm(p.a, i));
+    }
+    for i in 0..p.e.nrows() {
+        reach(p.f[i], row_norm(p.e, i));
+    }
+    for j in 0..p.num_vars() {
+        reach(p.lower[j], 1.0);
+        reach(p.upper[j], 1.0);
+    }
+    if !scale.is_normal() {
+        return 1.0;
+    }
+    2f64.powi(scale.log2().round() as i32)
 }

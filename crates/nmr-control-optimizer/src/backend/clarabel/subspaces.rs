@@ -6,13 +6,21 @@ use faer::{Mat, MatRef};
 use crate::{ProblemRef, Settings};
 
 /// The least-squares consistency of E z = f: `None` when consistent, else the projection of f onto range(E)
-/// and the residual f - projection.
+/// and the residual f - projection (the projection unweighted, so that z minimises ||E z - f||).
+///
+/// Rows of full row rank are consistent whatever f is. That is decided first on the rows normalised (row i
+/// divided by ||e_i||): the rank decision compares singular values with the largest one, and a row scaled far
+/// above the others (1e90 beside 1) would otherwise make the others look like rounding and their right-hand
+/// sides like a contradiction.
 pub(super) fn equality_projection(p: ProblemRef<'_>, s: &Settings) -> Option<(Vec<f64>, Vec<f64>)> {
     let me = p.e.nrows();
     if me == 0 {
         return None;
     }
     let n = p.num_vars();
+    if full_row_rank(p.e, s.rank_tolerance) {
+        return None;
+    }
     let mut proj = vec![0.0; me];
     if n > 0 {
         let svd = p.e.thin_svd().ok()?;
@@ -46,6 +54,29 @@ pub(super) fn equality_projection(p: ProblemRef<'_>, s: &Settings) -> Option<(Ve
     }
 }
 
+/// Whether the rows of m, each normalised to unit length, are linearly independent (no singular value below
+/// `rank_tol` times the largest). Zero rows make it false.
+fn full_row_rank(m: MatRef<'_, f64>, rank_tol: f64) -> bool {
+    let (rows, n) = (m.nrows(), m.ncols());
+    if rows > n {
+        return false;
+    }
+    let mut norms = Vec::with_capacity(rows);
+    for i in 0..rows {
+        let v = row_norm(m, i);
+        if !(v > 0.0 && v.is_finite()) {
+            return false;
+        }
+        norms.push(v);
+    }
+    let normalised = Mat::from_fn(rows, n, |i, j| m[(i, j)] / norms[i]);
+    let Ok(sv) = normalised.singular_values() else {
+        return false;
+    };
+    let smax = sv.iter().fold(0.0, |a: f64, &v| a.max(v));
+    sv.len() == rows && sv.iter().all(|&v| v > rank_tol * smax)
+}
+
 /// The rank-r row space of C: V_r^T (r x n), or `None` when C has full column rank.
 pub(super) fn deficient_row_space(c: MatRef<'_, f64>, s: &Settings) -> Option<Mat<f64>> {
     let n = c.ncols();
@@ -62,4 +93,16 @@ pub(super) fn deficient_row_space(c: MatRef<'_, f64>, s: &Settings) -> Option<Ma
         return None;
     }
     Some(Mat::from_fn(keep.len(), n, |r, j| v[(j, keep[r])]))
+}
+
+/// The Euclidean norm of row i of m, without overflow or underflow for entries of any finite size.
+pub(super) fn row_norm(m: MatRef<'_, f64>, i: usize) -> f64 {
+    let amax = (0..m.ncols()).map(|j| m[(i, j)].abs()).fold(0.0, f64::max);
+    if amax == 0.0 || !amax.is_finite() {
+        return amax;
+    }
+    amax * (0..m.ncols())
+        .map(|j| (m[(i, j)] / amax).powi(2))
+        .sum::<f64>()
+        .sqrt()
 }
