@@ -9,7 +9,7 @@ use common::{assert_certificate, clarabel, kkt, native};
 use nmr_control_optimizer::{Problem, Solution, Status};
 
 /// The bug set's r10 (`hard_rankdef_dup_cols_2`): 9 variables (two duplicated column pairs), 18 inequality
-/// rows with right-hand sides from 0.36 to 1.07e6; the optimum lies near ||x|| = 1.5e7. Clarabel claimed
+/// rows with right-hand sides from 0.36 to 1.07e6; the optimum lies beyond 1e7. Clarabel claimed
 /// `PrimalInfeasible` after one iteration with a certificate that rules out only the points within about
 /// the rows' own distance from the origin.
 const R10: &str = r#"{

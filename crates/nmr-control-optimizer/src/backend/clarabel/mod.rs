@@ -80,10 +80,10 @@
 //! clipped at zero) and K z + s = h Clarabel's form of the rows, every point satisfying the rows has
 //! ||z||_1 >= rho = -h^T y / ||K^T y||_inf. The claim is taken only when rho is at least 1e4 times the
 //! largest distance of a row's hyperplane from the origin (|h_i| / ||k_i||); otherwise it is unproven
-//! (`IterationLimit`), and the retries below run. Seen: right-hand sides from 0.4 to 1e6 with the optimum
-//! near 1e7, `PrimalInfeasible` after one iteration with rho about 1.3 times that distance (and the same
-//! without equilibration); the certificates of genuinely infeasible problems clear the bar by orders of
-//! magnitude.
+//! (`IterationLimit`), and the retries below run. Clarabel has been seen to claim infeasibility after a
+//! single iteration on a feasible problem whose right-hand sides differ by orders of magnitude (and again
+//! without equilibration); that certificate ruled out only the points within about the rows' own distance
+//! from the origin, while genuine certificates rule out points far beyond it.
 //!
 //! # Rescaled retry
 //!
