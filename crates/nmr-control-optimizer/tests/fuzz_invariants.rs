@@ -165,12 +165,11 @@ fn found_c_column_at_1e155_next_to_ordinary_ones() {
 }
 
 /// Found by the same target: C = [0, -3.47] (rank one), one inequality and one equality over two
-/// variables. The native solver reports `Optimal` with objective 0 where ||C x - d||^2 = 3.80 at its x
-/// (x itself is right: the rows hold and the Clarabel backend agrees on x); the objective's evaluation is
-/// inside the native solver's internals (being restructured apart), so this stays ignored until it is fixed
-/// there.
+/// variables. The native solver reported `Optimal` with objective 0 where ||C x - d||^2 = 3.80 at its x
+/// (x itself was right): C's only row, whose first non-zero is in column 2, went to R's second row by the
+/// row-by-row rotations, and the objective read only R's first row (as after Householder reflections, whose
+/// non-zero rows are the leading min(rows, n)).
 #[test]
-#[ignore = "native solver's objective for a rank-one C with an equality: fix inside backend/active_set"]
 fn found_objective_zero_on_rank_one_c_with_an_equality() {
     audit_both(&[
         81, 120, 16, 175, 187, 236, 203, 58, 156, 48, 237, 247, 201, 1, 185, 101, 173, 101, 220,

@@ -38,6 +38,20 @@ impl AnswerCheck {
         tol: f64,
         first: bool,
     ) -> bool {
+        self.holds_but_a(p, sol, tol, first)
+            && (!first || max_abs(p.c) <= SAFE_MAX)
+            && self.rows_hold(p.a, p.b, sol.x.as_ref(), tol, false)
+    }
+
+    /// [`holds`](Self::holds) without the two parts that read A and C: the rows of A, and (`first`) C's
+    /// range. For a backend that has shown those itself (the native solver's last scan, `rows_verified`).
+    pub(crate) fn holds_but_a(
+        &mut self,
+        p: &ProblemRef<'_>,
+        sol: &Solution,
+        tol: f64,
+        first: bool,
+    ) -> bool {
         let z = sol.x.as_ref();
         if !sol.objective.is_finite() || z.nrows() != p.num_vars() {
             return false;
@@ -47,7 +61,7 @@ impl AnswerCheck {
         }
         // With every entry in the safe range no row norm of the backend's tests overflows, so its proof of
         // feasibility stands; the rows are evaluated again only when some entry is beyond it.
-        if first && max_abs(p.c).max(max_abs(col_as_mat(p.d))) > SAFE_MAX {
+        if first && max_abs(col_as_mat(p.d)) > SAFE_MAX {
             return false;
         }
         let bound_ok = |lo: f64, hi: f64, v: f64| {
@@ -70,7 +84,7 @@ impl AnswerCheck {
         if !bounds_hold {
             return false;
         }
-        self.rows_hold(p.a, p.b, z, tol, false) && self.rows_hold(p.e, p.f, z, tol, true)
+        self.rows_hold(p.e, p.f, z, tol, true)
     }
 
     /// Whether every row of m z >= rhs (`equality`: m z = rhs) holds to the tolerance above. The residuals

@@ -89,10 +89,19 @@ impl Solver {
             problem.num_vars(),
             sum(&[problem.c.nrows(), problem.a.nrows(), problem.e.nrows()]),
         )?;
-        self.solve_with_backend(problem, solution)?;
+        let backend = self.solve_with_backend(problem, solution)?;
         let tol = CHECK_MARGIN * self.settings.feasibility_tolerance;
-        let trusted =
-            solution.status == Status::Optimal && self.check.holds(&problem, solution, tol, true);
+        // The native solver's last scan has already evaluated every row of A at its x, in the rows' own
+        // scale: when it shows them held, the check reads it instead of evaluating A again. Otherwise (and
+        // for Clarabel) the full check runs.
+        let trusted = solution.status == Status::Optimal
+            && if backend == BackendKind::ActiveSet
+                && self.active_set.rows_verified(solution.x.as_ref())
+            {
+                self.check.holds_but_a(&problem, solution, tol, true)
+            } else {
+                self.check.holds(&problem, solution, tol, true)
+            };
         if trusted {
             return Ok(());
         }

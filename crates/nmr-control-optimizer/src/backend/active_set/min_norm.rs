@@ -198,6 +198,7 @@ impl ActiveSetSolver {
             &self.zk[..n],
             &mut self.ares[..ma],
         );
+        self.scan_x_valid = false;
         for i in 0..ma {
             if self.row_broken(i) {
                 return true;

@@ -70,6 +70,7 @@
 //! - [`certificate`]: step 4, the proof of infeasibility and its guards.
 //! - [`warm_start`]: step 5, the equalities and the previous active set re-added.
 //! - [`equalities`]: the least-squares compromise for contradictory equalities.
+//! - [`verify`]: the last scan's residuals as the check of an `Optimal` answer.
 //! - [`constraints`]: the constraint ids shared by all of them; [`workspace`]: the set-up of the buffers;
 //!   [`tuning`]: every tuning constant, with the reason for its value.
 
@@ -88,6 +89,7 @@ mod pricing;
 mod tests;
 mod transformed;
 mod tuning;
+mod verify;
 mod warm_start;
 mod workspace;
 
@@ -139,6 +141,8 @@ pub struct ActiveSetSolver {
     cres: Vec<f64>,
     /// The squared residual of the objective that no z reduces (||d||^2 - ||g||^2).
     rss: f64,
+    /// The rows of R and g that can be non-zero are the first r_rows (the rest are zero).
+    r_rows: usize,
     /// Whether this solve's first pricing scan has checked A x - b for non-finite entries, and found one.
     a_checked: bool,
     a_nonfinite: bool,
@@ -178,6 +182,10 @@ pub struct ActiveSetSolver {
     anorm: Vec<f64>,
     /// A x - b, the residuals of the pricing scan.
     ares: Vec<f64>,
+    /// The x at which ares was last computed as A x - b (`scan_x_valid`: ares has not been overwritten
+    /// since, by a scan in y or the polish's candidate), for the answer's check (`verify`).
+    scan_x: Vec<f64>,
+    scan_x_valid: bool,
     /// The iterations in transformed coordinates (`enter_y_space`): the images M = A R_e^{-1} of A's rows
     /// (ma x n, column-major; `m_ready` once computed in a solve), b' = b - A x_unc, and the point
     /// y = R_e (x - x_unc), so that A x - b = M y - b' and a step moves y along the remainder zy itself.
@@ -261,6 +269,7 @@ impl ActiveSetSolver {
         }
         self.a_checked = false;
         self.a_nonfinite = false;
+        self.scan_x_valid = false;
         let (n, ma, me) = (self.n, self.ma, self.me);
         out.reset(n, ma, me);
         self.iterations = 0;

@@ -13,6 +13,9 @@ impl ActiveSetSolver {
     pub(super) fn factor_objective(&mut self) {
         let (n, mc) = (self.n, self.mc);
         self.gram = false;
+        // (The rotations place each row of C at the row of R of its first non-zero column, so that with
+        // fewer rows than columns R's non-zero rows need not be the leading ones.)
+        self.r_rows = n;
         if let Some(dd) = gram_cholesky(&self.qr, mc, n, GRAM_MAX_COND, &mut self.r, &mut self.g) {
             self.gram = true;
             // (Cancels when the fit is close; objective_at_x does not use it on this path.)
@@ -45,6 +48,7 @@ impl ActiveSetSolver {
             return;
         }
         householder_qr(&mut self.qr, mc, n + 1, n);
+        self.r_rows = mc.min(n);
         self.r.fill(0.0);
         self.g.fill(0.0);
         let k = mc.min(n);
@@ -72,7 +76,7 @@ impl ActiveSetSolver {
             gemv_acc(&self.qr, mc, n, 1.0, &self.x[..n], res);
             return dot(res, res);
         }
-        let k = self.mc.min(n);
+        let k = self.r_rows;
         let res = &mut self.zv[..k];
         for (r, g) in res.iter_mut().zip(&self.g[..k]) {
             *r = -g;

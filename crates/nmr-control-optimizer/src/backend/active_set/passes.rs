@@ -219,6 +219,8 @@ impl ActiveSetSolver {
                 &self.x[..n],
                 &mut self.ares[..ma],
             );
+            self.scan_x[..n].copy_from_slice(&self.x[..n]);
+            self.scan_x_valid = true;
         }
         let mut rmax: f64 = 0.0;
         for j in 0..q {

@@ -55,6 +55,7 @@ impl ActiveSetSolver {
                 &self.yv[..n],
                 &mut self.ares[..ma],
             );
+            self.scan_x_valid = false;
         } else {
             residuals(
                 &self.acol,
@@ -62,6 +63,8 @@ impl ActiveSetSolver {
                 &self.x[..n],
                 &mut self.ares[..ma],
             );
+            self.scan_x[..n].copy_from_slice(&self.x[..n]);
+            self.scan_x_valid = true;
         }
         let ares = &self.ares[..ma];
         if !self.a_checked {

@@ -116,6 +116,8 @@ impl ActiveSetSolver {
         grow(&mut self.bvec, ma);
         grow(&mut self.anorm, ma);
         grow(&mut self.ares, ma);
+        grow(&mut self.scan_x, n);
+        self.scan_x_valid = false;
         grow(&mut self.ym, ma * n);
         grow(&mut self.bp, ma);
         grow(&mut self.yv, n.max(1));
