@@ -31,11 +31,11 @@ impl ActiveSetSolver {
             return false;
         }
         // (Not r_max: its max skips a NaN. Written so that a NaN fails.)
-        if (0..n).any(|j| !(norm2(&self.r[j * n..j * n + j + 1]) <= 0.5 * SAFE_MAX)) {
+        if !(0..n).all(|j| norm2(&self.r[j * n..j * n + j + 1]) <= 0.5 * SAFE_MAX) {
             return false;
         }
         // Bit for bit the scan's x: a NaN in either fails.
-        if (0..n).any(|j| !(x[j] == self.scan_x[j])) {
+        if (0..n).any(|j| x[j] != self.scan_x[j]) {
             return false;
         }
         for i in 0..ma {
