@@ -27,6 +27,16 @@ pub(crate) struct AnswerCheck {
 }
 
 impl AnswerCheck {
+    /// Grows the scratch for p's rows, so that a later full check of a problem of this size allocates
+    /// nothing even when the solves before it took the backend's own check (a steady cycle must not
+    /// allocate).
+    pub(crate) fn reserve(&mut self, p: &ProblemRef<'_>) {
+        let rows = p.a.nrows().max(p.e.nrows());
+        if self.residual.len() < rows {
+            self.residual.resize(rows, 0.0);
+        }
+    }
+
     /// Whether `sol` (x, objective) keeps the promise of `Optimal` on `p`. `first`: the answer of the solve
     /// on p as given, which is not trusted when C or d has an entry beyond the safe range (the factor of C
     /// then loses the small columns' information and the objective, even where the rows hold), so that the

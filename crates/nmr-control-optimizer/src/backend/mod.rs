@@ -90,6 +90,7 @@ impl Solver {
             sum(&[problem.c.nrows(), problem.a.nrows(), problem.e.nrows()]),
         )?;
         let backend = self.solve_with_backend(problem, solution)?;
+        self.check.reserve(&problem);
         let tol = CHECK_MARGIN * self.settings.feasibility_tolerance;
         // The native solver's last scan has already evaluated every row of A at its x, in the rows' own
         // scale: when it shows them held, the check reads it instead of evaluating A again. Otherwise (and
