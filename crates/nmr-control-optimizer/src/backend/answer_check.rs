@@ -27,11 +27,35 @@ pub(crate) struct AnswerCheck {
 }
 
 impl AnswerCheck {
+    /// Grows the scratch for p's rows, so that a later full check of a problem of this size allocates
+    /// nothing even when the solves before it took the backend's own check (a steady cycle must not
+    /// allocate).
+    pub(crate) fn reserve(&mut self, p: &ProblemRef<'_>) {
+        let rows = p.a.nrows().max(p.e.nrows());
+        if self.residual.len() < rows {
+            self.residual.resize(rows, 0.0);
+        }
+    }
+
     /// Whether `sol` (x, objective) keeps the promise of `Optimal` on `p`. `first`: the answer of the solve
     /// on p as given, which is not trusted when C or d has an entry beyond the safe range (the factor of C
     /// then loses the small columns' information and the objective, even where the rows hold), so that the
     /// problem is re-solved equilibrated.
     pub(crate) fn holds(
+        &mut self,
+        p: &ProblemRef<'_>,
+        sol: &Solution,
+        tol: f64,
+        first: bool,
+    ) -> bool {
+        self.holds_but_a(p, sol, tol, first)
+            && (!first || max_abs(p.c) <= SAFE_MAX)
+            && self.rows_hold(p.a, p.b, sol.x.as_ref(), tol, false)
+    }
+
+    /// [`holds`](Self::holds) without the two parts that read A and C: the rows of A, and (`first`) C's
+    /// range. For a backend that has shown those itself (the native solver's last scan, `rows_verified`).
+    pub(crate) fn holds_but_a(
         &mut self,
         p: &ProblemRef<'_>,
         sol: &Solution,
@@ -47,7 +71,7 @@ impl AnswerCheck {
         }
         // With every entry in the safe range no row norm of the backend's tests overflows, so its proof of
         // feasibility stands; the rows are evaluated again only when some entry is beyond it.
-        if first && max_abs(p.c).max(max_abs(col_as_mat(p.d))) > SAFE_MAX {
+        if first && max_abs(col_as_mat(p.d)) > SAFE_MAX {
             return false;
         }
         let bound_ok = |lo: f64, hi: f64, v: f64| {
@@ -70,7 +94,7 @@ impl AnswerCheck {
         if !bounds_hold {
             return false;
         }
-        self.rows_hold(p.a, p.b, z, tol, false) && self.rows_hold(p.e, p.f, z, tol, true)
+        self.rows_hold(p.e, p.f, z, tol, true)
     }
 
     /// Whether every row of m z >= rhs (`equality`: m z = rhs) holds to the tolerance above. The residuals
