@@ -459,6 +459,16 @@ impl ControlOptimizer {
     pub fn slack_limits(&self) -> ColRef<'_, f64> {
         self.slack_limits.as_ref()
     }
+
+    /// Changes slack j's limit l_j after the filling pass (it takes effect on the next
+    /// [`solve`](Self::solve)), e.g. to solve the same tableau again with a slack fixed at 0. No allocation.
+    pub fn set_slack_limit(&mut self, j: usize, limit: f64) -> Result<(), Error> {
+        if j >= self.allocated.slacks {
+            return Err(Error::Protocol("slack index beyond the allocated tableau"));
+        }
+        self.slack_limits[j] = limit;
+        Ok(())
+    }
 }
 
 /// The views of rows `start .. start + len` of one matrix: its x columns, slack columns `n + si .. n + si + k`

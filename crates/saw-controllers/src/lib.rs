@@ -24,7 +24,8 @@ pub mod guide {
 mod error;
 
 pub use controller::{
-    Command, Conflict, Controller, CycleStatus, LocalConstraint, Placement, Report,
+    BLOCKED_RECOVERY_TOLERANCE, BlockedRecovery, Command, Conflict, Controller, CycleStatus,
+    LocalConstraint, Placement, Report,
 };
 pub use error::Error;
 pub use state::{

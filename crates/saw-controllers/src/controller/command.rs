@@ -158,7 +158,8 @@ impl Command {
         }
     }
 
-    /// The fixtures whose rows conflict, on a contradiction (empty otherwise).
+    /// The fixtures whose rows conflict, on a contradiction, and the fixtures whose recovery is blocked
+    /// after an optimal solve (see [`Report`]; empty when neither happened).
     pub fn report(&self) -> &Report {
         &self.report
     }
@@ -187,7 +188,8 @@ impl Command {
     }
 
     /// Wall time of the cycle's solve part: the optimizer's solve of the filled tableau (an optimum, a
-    /// contradiction or the iteration limit alike). Zero when the cycle stopped before the solve (an invalid
+    /// contradiction or the iteration limit alike), plus, in a cycle where two or more recoveries are blocked,
+    /// the second solve that names them (see [`Report`]). Zero when the cycle stopped before the solve (an invalid
     /// period, a fixture that failed while filling) and before the first cycle. Turning the solution into
     /// the command (copying x, mapping a certificate to the fixtures) is in neither part, so
     /// `fill_time + solve_time` is a little under the wall time of [`Controller::step`](super::Controller::step).

@@ -10,7 +10,10 @@ use nmr_control_optimizer::{Constraint, ControlOptimizer};
 
 use super::checks::{check_block, check_reads};
 use super::limits::{SizeLimits, SizeSum};
-use super::{Command, Conflict, CycleStatus, Entry, LocalConstraint};
+use super::{
+    BLOCKED_RECOVERY_TOLERANCE, BlockedRecovery, Command, Conflict, CycleStatus, Entry,
+    LocalConstraint,
+};
 use crate::{Context, Error, Mode, State};
 
 /// Runs `f`, or `None` if it panicked. Every call into a fixture and into the optimizer goes through here, so
@@ -69,6 +72,10 @@ impl Cycle<'_> {
         let conflicts = &mut self.command.report.conflicts;
         if conflicts.capacity() < worst {
             conflicts.reserve(worst);
+        }
+        let blocked = &mut self.command.report.blocked;
+        if blocked.capacity() < self.fixtures.len() {
+            blocked.reserve(self.fixtures.len());
         }
         self.fill_blocks()
     }
@@ -211,8 +218,87 @@ impl Cycle<'_> {
         command.slacks.clear();
         command.slacks.extend((n..z.nrows()).map(|i| z[i]));
         command.objective = solution.objective;
-        command.outcome = CycleStatus::Ok;
+        self.find_blocked_recoveries()?;
+        if self.command.report.blocked.len() >= 2 {
+            let again = Instant::now();
+            self.name_blocking_conflict();
+            self.command.solve_time += again.elapsed();
+        }
+        self.command.outcome = CycleStatus::Ok;
         Ok(())
+    }
+
+    /// After an optimal solve: lists the fixtures whose recovery slack stayed at its limit. A fixture's
+    /// `recovery_slack` that panics or names a slack beyond its block fails the cycle, naming it.
+    fn find_blocked_recoveries(&mut self) -> Result<(), CycleStatus> {
+        let n = self.optimizer.num_vars();
+        let limits = self.optimizer.slack_limits();
+        let z = self.optimizer.solution().x.as_ref();
+        let blocked = &mut self.command.report.blocked;
+        for (position, e) in self.fixtures.iter().enumerate() {
+            let size = e.slot.size;
+            if !e.slot.in_cycle || size.slacks == 0 {
+                continue;
+            }
+            let fixture = &e.fixture;
+            let j = match guarded(|| fixture.recovery_slack(size)) {
+                Some(None) => continue,
+                Some(Some(j)) if j < size.slacks => j,
+                Some(Some(j)) => {
+                    let error = Error::SizeMismatch {
+                        what: "recovery slack index (the block's slacks)",
+                        expected: size.slacks,
+                        found: j,
+                    };
+                    return Err(fixture_failed(e, error));
+                }
+                None => {
+                    return Err(fixture_failed(e, Error::FixturePanicked("recovery_slack")));
+                }
+            };
+            let k = e.slot.slack + j;
+            let (value, limit) = (z[n + k], limits[k]);
+            if limit > 0.0 && value >= limit * (1.0 - BLOCKED_RECOVERY_TOLERANCE) {
+                blocked.push(BlockedRecovery {
+                    fixture: Arc::clone(&e.name),
+                    position,
+                    slack: k,
+                    value,
+                    limit,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Two or more recoveries are blocked: solves the tableau once more with their recovery slacks fixed at
+    /// 0 (their push-outs made hard) and, if that is contradictory, reports its certificate as the conflict.
+    /// The limits are restored afterwards; the command stands whatever this solve does (the optimizer's
+    /// solution is then this solve's).
+    fn name_blocking_conflict(&mut self) {
+        let n = self.optimizer.num_vars();
+        let optimizer = &mut *self.optimizer;
+        let report = &mut self.command.report;
+        let fix_at = |optimizer: &mut ControlOptimizer, zero: bool| {
+            for b in &report.blocked {
+                let limit = if zero { 0.0 } else { b.limit };
+                // In range: the slack was read from this tableau.
+                let _ = optimizer.set_slack_limit(b.slack, limit);
+            }
+        };
+        fix_at(optimizer, true);
+        match guarded(|| optimizer.solve().map(|s| s.status.is_optimal())) {
+            Some(Ok(false)) => {
+                for c in &optimizer.solution().conflicting {
+                    if let Some(conflict) = owner(self.fixtures, n, *c) {
+                        report.conflicts.push(conflict);
+                    }
+                }
+            }
+            Some(_) => {}
+            None => *self.dirty = true,
+        }
+        fix_at(optimizer, false);
     }
 }
 

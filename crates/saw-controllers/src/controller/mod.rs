@@ -14,7 +14,9 @@ use nmr_control_optimizer::{BlockSize, ControlOptimizer, Problem, Settings};
 
 pub use command::{Command, CycleStatus};
 pub use limits::SizeLimits;
-pub use report::{Conflict, LocalConstraint, Placement, Report};
+pub use report::{
+    BLOCKED_RECOVERY_TOLERANCE, BlockedRecovery, Conflict, LocalConstraint, Placement, Report,
+};
 
 use crate::{Error, Fixture, Mode, State};
 use cycle::guarded;
@@ -84,7 +86,15 @@ struct Entry {
 /// [`SizeLimits`], the solver finds a contradiction, the optimizer rejects the tableau or panics), the
 /// command is x = 0 (no motion), its [`CycleStatus`] says why and names the fixture at fault, and on a
 /// contradiction its [`Report`] names the fixtures whose rows conflict (mapped back from the solver's
-/// certificate). The command is never NaN. Sizes are summed in checked arithmetic and compared with the
+/// certificate). The command is never NaN.
+///
+/// Blocked recoveries: a region or limit fixture found inside its margin band pushes out through its
+/// recovery slack ([`Fixture::recovery_slack`]); when the other hard rows grant none of the push-out, the
+/// cycle is OK (the robot is held, never deeper) and the [`Report`] lists the fixture among its
+/// [`blocked_recoveries`](Report::blocked_recoveries). When two or more are blocked, the tableau is solved
+/// once more with their push-outs made hard, and the certificate of that contradiction names the fixtures
+/// that hold each other (the report's [`conflicts`](Report::conflicts)); the optimizer's
+/// [`solution`](ControlOptimizer::solution) is then that solve's, the command the cycle's. Sizes are summed in checked arithmetic and compared with the
 /// limits before anything is allocated. In [`add`](Self::add), [`replace`](Self::replace) and
 /// [`insert`](Self::insert) a failing or panicking `initialize` is an [`Error::Fixture`] naming the fixture.
 ///
@@ -406,7 +416,7 @@ impl Controller {
         } = self;
         command.dt = dt;
         command.mode = *mode;
-        command.report.conflicts.clear();
+        command.report.clear();
         command.objective = 0.0;
         command.iterations = 0;
         command.fill_time = Duration::ZERO;

@@ -1,4 +1,5 @@
-//! [`Report`]: which fixtures' rows conflict, mapped back from the optimizer's certificate.
+//! [`Report`]: which fixtures' rows conflict, mapped back from the optimizer's certificate, and which
+//! fixtures' recoveries are blocked.
 
 use std::ops::Range;
 use std::sync::Arc;
@@ -28,6 +29,25 @@ pub struct Conflict {
     pub constraint: LocalConstraint,
 }
 
+/// A fixture whose recovery is blocked: after an optimal solve its recovery slack σ (see
+/// [`Fixture::recovery_slack`](crate::Fixture::recovery_slack)) stayed at its limit, i.e. some row of the
+/// fixture is inside its margin band (or past its limit), it wants out, and the other hard rows grant none
+/// of the push-out. The robot is held (never deeper) but does not recover: the cycle's status is OK all the
+/// same, and this is how the report says why it does not move.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlockedRecovery {
+    /// The fixture's name.
+    pub fixture: Arc<str>,
+    /// The fixture's position among the controller's fixtures (insertion order) in that cycle.
+    pub position: usize,
+    /// The recovery slack, numbered among all the cycle's slacks (as in [`Placement::slacks`]).
+    pub slack: usize,
+    /// Its value σ at the solution.
+    pub value: f64,
+    /// Its limit (1 for the kit's recovery slack).
+    pub limit: f64,
+}
+
 /// Where a fixture's rows and slacks sat in a cycle's tableau (rows of C, A and E; slack indices among all
 /// slacks: the slack columns are num_vars + slacks, num_vars counting x only).
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -43,23 +63,55 @@ pub struct Placement {
     pub slacks: Range<usize>,
 }
 
-/// The constraints of the optimizer's certificate of a contradiction, each with its fixture, in the
-/// certificate's order. Empty when the cycle did not end in a contradiction. Filled without allocating
-/// (capacity is reserved when the tableau's size changes; names are shared, not copied).
+/// What the optimizer's verdict says about the fixtures: the constraints of a certificate of contradiction,
+/// each with its fixture, and the fixtures whose recovery is blocked.
+///
+/// - On a contradiction (the cycle's [`CycleStatus::SolverFailed`](super::CycleStatus::SolverFailed)),
+///   [`conflicts`](Self::conflicts) holds the certificate's constraints in its order.
+/// - After an optimal solve, [`blocked_recoveries`](Self::blocked_recoveries) lists every fixture whose
+///   recovery slack stayed at its limit (within [`BLOCKED_RECOVERY_TOLERANCE`]). When two or more are
+///   blocked, the controller solves the same tableau once more with their recovery slacks fixed at 0 (their
+///   push-outs made hard); if that is contradictory, [`conflicts`](Self::conflicts) holds its certificate: the
+///   fixtures that hold each other (two planes the tool sits between, inside both margin bands) are named as
+///   a conflict although the cycle's status is OK and its command stands.
+///
+/// Empty when none of this happened. Filled without allocating (capacity is reserved when the tableau's
+/// size or the number of fixtures grows; names are shared, not copied).
 #[derive(Debug, Default)]
 pub struct Report {
     pub(super) conflicts: Vec<Conflict>,
+    pub(super) blocked: Vec<BlockedRecovery>,
 }
 
+/// How close to its limit l a recovery slack σ must be to count as blocked: σ >= l (1 - tolerance). The
+/// push-out granted is then at most this fraction of the one wanted.
+pub const BLOCKED_RECOVERY_TOLERANCE: f64 = 1e-6;
+
 impl Report {
-    /// Every conflicting constraint with its fixture.
+    pub(super) fn clear(&mut self) {
+        self.conflicts.clear();
+        self.blocked.clear();
+    }
+
+    /// Every conflicting constraint with its fixture (a contradiction's certificate, or that of the blocked
+    /// recoveries' push-outs made hard; see the type's docs).
     pub fn conflicts(&self) -> &[Conflict] {
         &self.conflicts
     }
 
-    /// True when no constraint is reported.
+    /// The fixtures whose recovery slack stayed at its limit after an optimal solve, in insertion order.
+    pub fn blocked_recoveries(&self) -> &[BlockedRecovery] {
+        &self.blocked
+    }
+
+    /// True when the fixture named `name` has a blocked recovery.
+    pub fn is_blocked(&self, name: &str) -> bool {
+        self.blocked.iter().any(|b| &*b.fixture == name)
+    }
+
+    /// True when neither a conflict nor a blocked recovery is reported.
     pub fn is_empty(&self) -> bool {
-        self.conflicts.is_empty()
+        self.conflicts.is_empty() && self.blocked.is_empty()
     }
 
     /// The names of the conflicting fixtures, each once, in order of first appearance.
@@ -86,12 +138,26 @@ impl std::fmt::Display for Report {
         if self.is_empty() {
             return f.write_str("no conflict reported");
         }
-        f.write_str("conflicting fixtures: ")?;
-        for (i, name) in self.fixtures().enumerate() {
-            if i > 0 {
-                f.write_str(", ")?;
+        if !self.conflicts.is_empty() {
+            f.write_str("conflicting fixtures: ")?;
+            for (i, name) in self.fixtures().enumerate() {
+                if i > 0 {
+                    f.write_str(", ")?;
+                }
+                write!(f, "{name}")?;
             }
-            write!(f, "{name}")?;
+        }
+        if !self.blocked.is_empty() {
+            if !self.conflicts.is_empty() {
+                f.write_str("; ")?;
+            }
+            f.write_str("blocked recoveries: ")?;
+            for (i, b) in self.blocked.iter().enumerate() {
+                if i > 0 {
+                    f.write_str(", ")?;
+                }
+                write!(f, "{}", b.fixture)?;
+            }
         }
         Ok(())
     }

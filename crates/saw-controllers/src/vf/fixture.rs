@@ -60,6 +60,16 @@ pub trait Fixture: Send {
     fn reads(&self) -> Reads<'_> {
         Reads::NOTHING
     }
+
+    /// Which slack of the block the fixture asked for (`size`, as returned by [`size`](Self::size) this
+    /// cycle) is its recovery slack: the σ in [0, 1] of the kit's recovery rule
+    /// ([`DamperRows`](crate::fixtures::kit::DamperRows)), numbered within the block; `None` when the block
+    /// has none. The controller reads it after a solve to report a blocked recovery (σ at its limit: the
+    /// fixture wants out of its margin band and the other hard rows do not let it). The default: none.
+    fn recovery_slack(&self, size: BlockSize) -> Option<usize> {
+        let _ = size;
+        None
+    }
 }
 
 /// The state objects a fixture reads, as ids into the [`State`] (see [`Fixture::reads`]).
@@ -99,5 +109,9 @@ impl<F: Fixture + ?Sized> Fixture for Box<F> {
 
     fn reads(&self) -> Reads<'_> {
         (**self).reads()
+    }
+
+    fn recovery_slack(&self, size: BlockSize) -> Option<usize> {
+        (**self).recovery_slack(size)
     }
 }
