@@ -59,6 +59,10 @@ pub struct Summary {
     pub statuses: Vec<(String, usize)>,
     /// The first failure: cycle, why, the fixtures named, the command.
     pub first_failure: Option<String>,
+    /// OK cycles in which a fixture's recovery was blocked (the tool held still inside its margin band).
+    pub blocked_cycles: usize,
+    /// The blocked recoveries: which fixtures, in how many cycles, and which fixtures hold them.
+    pub blocked_recoveries: Option<String>,
 }
 
 /// A boundary's closest approach over a run.
@@ -150,6 +154,20 @@ impl Summary {
                     f.why,
                     f.fixtures.join(", "),
                     f.command
+                )
+            }),
+            blocked_cycles: r.blocked_cycles,
+            blocked_recoveries: (r.blocked_cycles > 0).then(|| {
+                let held = if r.holding_fixtures.is_empty() {
+                    String::new()
+                } else {
+                    format!("; held by each other: {}", r.holding_fixtures.join(", "))
+                };
+                format!(
+                    "{} in {} of {} cycles (status OK, no push-out granted){held}",
+                    r.blocked_fixtures.join(", "),
+                    r.blocked_cycles,
+                    r.records.len()
                 )
             }),
         }
@@ -279,6 +297,9 @@ pub fn table(summaries: &[Summary]) -> String {
         }
         if let Some(f) = &m.first_failure {
             let _ = writeln!(s, "  {}: failure report: {f}", m.name);
+        }
+        if let Some(b) = &m.blocked_recoveries {
+            let _ = writeln!(s, "  {}: blocked recovery: {b}", m.name);
         }
     }
     s

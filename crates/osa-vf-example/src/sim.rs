@@ -101,6 +101,14 @@ pub struct RunResult {
     pub failed_cycles: usize,
     /// Every fixture a failure report named, each once.
     pub named_fixtures: Vec<String>,
+    /// Number of OK cycles in which some fixture's recovery was blocked (it is inside its margin band and
+    /// the other hard rows grant none of its push-out: the tool holds still).
+    pub blocked_cycles: usize,
+    /// Every fixture whose recovery was blocked, each once.
+    pub blocked_fixtures: Vec<String>,
+    /// Every fixture named as holding a blocked recovery (the certificate of the push-outs made hard, in
+    /// cycles with two or more blocked recoveries), each once.
+    pub holding_fixtures: Vec<String>,
     /// The final joint positions.
     pub final_q: Vec<f64>,
 }
@@ -511,6 +519,9 @@ pub fn run_scenario_with_progress(
         failures: Vec::new(),
         failed_cycles: 0,
         named_fixtures: Vec::new(),
+        blocked_cycles: 0,
+        blocked_fixtures: Vec::new(),
+        holding_fixtures: Vec::new(),
         final_q: Vec::new(),
     };
     for k in 0..cycles {
@@ -542,6 +553,21 @@ pub fn run_scenario_with_progress(
         let step_time = sim.step();
         let command = sim.controller().command();
         let status = status_label(command.outcome());
+        if command.outcome().is_ok() && !command.report().blocked_recoveries().is_empty() {
+            result.blocked_cycles += 1;
+            // Allocates only for a name not seen before.
+            let blocked = command.report().blocked_recoveries().iter();
+            for name in blocked.map(|b| &*b.fixture) {
+                if !result.blocked_fixtures.iter().any(|n| n == name) {
+                    result.blocked_fixtures.push(name.to_string());
+                }
+            }
+            for name in command.report().fixtures() {
+                if !result.holding_fixtures.iter().any(|n| n == name) {
+                    result.holding_fixtures.push(name.to_string());
+                }
+            }
+        }
         if !command.outcome().is_ok() {
             result.failed_cycles += 1;
             // Allocates only for a name not seen before and for the first few failures.

@@ -1,6 +1,6 @@
 //! Every shipped scenario runs headless and shows what its file promises: the boundaries hold, the target
-//! is tracked where it may be, the conflict fails safe naming both planes, the softened conflict yields as
-//! documented.
+//! is tracked where it may be, the conflict holds still and reports both planes' blocked recoveries, the
+//! softened conflict yields as documented.
 
 use nalgebra::Vector3;
 use osa_vf_example::boundary::Boundary;
@@ -115,6 +115,23 @@ fn conflict_holds_still_inside_both_planes() {
             c.t
         );
     }
+    // A frozen arm reporting OK says why: both planes' recoveries are blocked every cycle, and the
+    // certificate of their push-outs made hard names the two planes, holding each other, and nothing else.
+    assert_eq!(r.blocked_cycles, s.cycles);
+    assert_eq!(r.blocked_fixtures, ["floor", "ceiling"]);
+    let mut held = r.holding_fixtures.clone();
+    held.sort();
+    assert_eq!(held, ["ceiling", "floor"]);
+    assert_eq!(m.blocked_cycles, s.cycles);
+    let table = osa_vf_example::report::table(std::slice::from_ref(&m));
+    let line = table
+        .lines()
+        .find(|l| l.starts_with("  conflict: blocked recovery: "))
+        .unwrap_or_else(|| panic!("{table}"));
+    assert!(
+        line.starts_with("  conflict: blocked recovery: floor, ceiling in 500 of 500 cycles"),
+        "{line}"
+    );
 }
 
 #[test]

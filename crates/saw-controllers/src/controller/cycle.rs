@@ -299,6 +299,8 @@ impl Cycle<'_> {
             None => *self.dirty = true,
         }
         fix_at(optimizer, false);
+        // The next cycle must not start from this solve's active set (the slacks' bounds differ there).
+        optimizer.solver_mut().forget_warm_start();
     }
 }
 
