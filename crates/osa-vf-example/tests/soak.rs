@@ -338,6 +338,7 @@ fn soak() {
             .collect(),
     );
     let (mut steady_allocations, mut steady_cycles, mut excepted) = (0usize, 0usize, 0usize);
+    let (mut blocked_cycles, mut held_cycles) = (0usize, 0usize);
     let mut worst_allocating_cycle = None;
     let (mut ops, mut nans, mut spikes, mut jumps) = (0usize, 0usize, 0usize, 0usize);
     let mut target_offset = Vector3::zeros();
@@ -440,6 +441,17 @@ fn soak() {
         if cmd.outcome().is_ok() {
             assert!(cmd.x().iter().all(|v| v.is_finite()), "cycle {k}");
             assert_within_rows(c, k);
+            let report = cmd.report();
+            if !report.blocked_recoveries().is_empty() {
+                blocked_cycles += 1;
+                held_cycles += usize::from(!report.conflicts().is_empty());
+                for name in report.blocked_recoveries().iter().map(|b| &*b.fixture) {
+                    assert!(
+                        c.contains(name),
+                        "cycle {k}: unknown blocked fixture {name}"
+                    );
+                }
+            }
         } else {
             assert_named_safe_stop(c, cmd, k, &mut culprits);
         }
@@ -467,6 +479,10 @@ fn soak() {
         .map(|(l, n)| format!("{l} {n}"))
         .collect();
     println!("soak: cycles by status: {}", by_status.join(", "));
+    println!(
+        "soak: OK cycles with a blocked recovery: {blocked_cycles}, of which {held_cycles} with the \
+         fixtures holding each other named"
+    );
     let named: Vec<String> = culprits
         .0
         .iter()

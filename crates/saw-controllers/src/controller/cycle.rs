@@ -73,10 +73,6 @@ impl Cycle<'_> {
         if conflicts.capacity() < worst {
             conflicts.reserve(worst);
         }
-        let blocked = &mut self.command.report.blocked;
-        if blocked.capacity() < self.fixtures.len() {
-            blocked.reserve(self.fixtures.len());
-        }
         self.fill_blocks()
     }
 

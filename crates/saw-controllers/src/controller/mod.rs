@@ -301,6 +301,10 @@ impl Controller {
             last_size: None,
             slot: Slot::default(),
         });
+        // Room for every fixture's blocked recovery in the report, reserved now (set-up time) rather than
+        // in a cycle.
+        let blocked = &mut self.command.report.blocked;
+        blocked.reserve(self.fixtures.len().saturating_sub(blocked.len()));
         self.dirty = true;
         Ok(())
     }
