@@ -3,10 +3,7 @@
 //! it came and prove it never crossed.
 
 use nalgebra::{Isometry3, Vector3};
-use saw_controllers::fixtures::{
-    cylinder::Cylinder, joint_limits::JointLimits, mesh::MeshForbiddenRegion, plane::Plane,
-    rcm::Rcm,
-};
+use saw_controllers::fixtures::{Cylinder, JointLimits, MeshForbiddenRegion, Plane, Rcm};
 use saw_controllers::{Controller, Fixture, Region};
 
 use crate::robot::Robot;

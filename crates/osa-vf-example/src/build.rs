@@ -5,17 +5,17 @@
 //!
 //! | JSON type | fixture |
 //! |---|---|
-//! | `plane` | [`fixtures::plane::Plane`] |
-//! | `cylinder` | [`fixtures::cylinder::Cylinder`] (inside: circumscribed polygon of `sides` faces, one tangent at the nearest point) |
-//! | `joint_limits` | [`fixtures::joint_limits::JointLimits`] (URDF limits by default) |
-//! | `joint_velocity_limits` | [`fixtures::joint_velocity_limits::JointVelocityLimits`] (URDF limits by default) |
-//! | `follow` | [`fixtures::follow::Follow`] (position rows, to the kinematics `target`) |
-//! | `damping` | [`fixtures::damping::Damping`] |
-//! | `joint_position` | [`fixtures::joint_position::JointPosition`] (the initial posture by default) |
-//! | `stay_on_axis` | [`fixtures::stay_on_axis::StayOnAxis`] |
-//! | `sensor_compliance` | [`fixtures::sensor_compliance::SensorCompliance`] (linear rows) |
-//! | `mesh` | [`fixtures::mesh::MeshForbiddenRegion::cuboid`] (faces within `bounding_distance`) |
-//! | `rcm` | [`fixtures::rcm::Rcm`] (circumscribed polygon of `sides` faces, one tangent at the nearest point) |
+//! | `plane` | [`fixtures::Plane`] |
+//! | `cylinder` | [`fixtures::Cylinder`] (inside: circumscribed polygon of `sides` faces, one tangent at the nearest point) |
+//! | `joint_limits` | [`fixtures::JointLimits`] (URDF limits by default) |
+//! | `joint_velocity_limits` | [`fixtures::JointVelocityLimits`] (URDF limits by default) |
+//! | `follow` | [`fixtures::Follow`] (position rows, to the kinematics `target`) |
+//! | `damping` | [`fixtures::Damping`] |
+//! | `joint_position` | [`fixtures::JointPosition`] (the initial posture by default) |
+//! | `stay_on_axis` | [`fixtures::StayOnAxis`] |
+//! | `sensor_compliance` | [`fixtures::SensorCompliance`] (linear rows) |
+//! | `mesh` | [`fixtures::MeshForbiddenRegion::cuboid`] (faces within `bounding_distance`) |
+//! | `rcm` | [`fixtures::Rcm`] (circumscribed polygon of `sides` faces, one tangent at the nearest point) |
 
 use nalgebra::Vector3;
 use saw_controllers::Controller;
@@ -76,7 +76,7 @@ fn add_one(
     let name = c.name.as_str();
     match &c.kind {
         ConstraintKind::Plane(p) => {
-            let mut f = fixtures::plane::Plane::new(&p.kinematics, v(p.normal), v(p.point))?
+            let mut f = fixtures::Plane::new(&p.kinematics, v(p.normal), v(p.point))?
                 .with_margin(p.margin)?
                 .with_gain(p.gain)?;
             if let Some(s) = p.slack {
@@ -86,20 +86,9 @@ fn add_one(
         }
         ConstraintKind::Cylinder(p) => {
             let mut f = if p.outside {
-                fixtures::cylinder::Cylinder::outside(
-                    &p.kinematics,
-                    v(p.point),
-                    v(p.axis),
-                    p.radius,
-                )?
+                fixtures::Cylinder::outside(&p.kinematics, v(p.point), v(p.axis), p.radius)?
             } else {
-                fixtures::cylinder::Cylinder::inside(
-                    &p.kinematics,
-                    v(p.point),
-                    v(p.axis),
-                    p.radius,
-                    p.sides,
-                )?
+                fixtures::Cylinder::inside(&p.kinematics, v(p.point), v(p.axis), p.radius, p.sides)?
             }
             .with_margin(p.margin)?
             .with_gain(p.gain)?;
@@ -111,7 +100,7 @@ fn add_one(
         ConstraintKind::JointLimits(p) => {
             let lower = p.lower.clone().unwrap_or_else(|| urdf_lower(robot));
             let upper = p.upper.clone().unwrap_or_else(|| urdf_upper(robot));
-            let f = fixtures::joint_limits::JointLimits::new(&p.joint_state, &lower, &upper)?
+            let f = fixtures::JointLimits::new(&p.joint_state, &lower, &upper)?
                 .with_margin(p.margin)?;
             controller.add(name, f)?;
         }
@@ -123,15 +112,14 @@ fn add_one(
                 .iter()
                 .map(|x| x * p.scale)
                 .collect();
-            let f =
-                fixtures::joint_velocity_limits::JointVelocityLimits::new(&p.joint_state, &v_max)?;
+            let f = fixtures::JointVelocityLimits::new(&p.joint_state, &v_max)?;
             controller.add(name, f)?;
         }
         ConstraintKind::Follow(p) => {
-            let mut f = fixtures::follow::Follow::to_kinematics(
+            let mut f = fixtures::Follow::to_kinematics(
                 &p.kinematics,
                 &p.target,
-                fixtures::follow::CartesianRows::Linear,
+                fixtures::CartesianRows::Linear,
             )
             .with_gain(p.gain)?
             .with_weight(p.weight)?;
@@ -144,50 +132,40 @@ fn add_one(
             controller.add(name, f)?;
         }
         ConstraintKind::Damping(p) => {
-            controller.add(
-                name,
-                fixtures::damping::Damping::new(robot.dof(), p.weight)?,
-            )?;
+            controller.add(name, fixtures::Damping::new(robot.dof(), p.weight)?)?;
         }
         ConstraintKind::JointPosition(p) => {
             let target = p
                 .target
                 .clone()
                 .unwrap_or_else(|| scenario.initial_q.clone());
-            let f = fixtures::joint_position::JointPosition::new(&p.joint_state, &target)?
+            let f = fixtures::JointPosition::new(&p.joint_state, &target)?
                 .with_weight(p.weight)?
                 .with_gain(p.gain)?;
             controller.add(name, f)?;
         }
         ConstraintKind::StayOnAxis(p) => {
-            let mut f =
-                fixtures::stay_on_axis::StayOnAxis::new(&p.kinematics, v(p.point), v(p.axis))?
-                    .with_weight(p.weight)?;
+            let mut f = fixtures::StayOnAxis::new(&p.kinematics, v(p.point), v(p.axis))?
+                .with_weight(p.weight)?;
             if let Some(s) = p.max_speed {
                 f = f.with_max_speed(s)?;
             }
             controller.add(name, f)?;
         }
         ConstraintKind::SensorCompliance(p) => {
-            let rows = fixtures::follow::CartesianRows::Linear;
+            let rows = fixtures::CartesianRows::Linear;
             let mut f = match (p.direction, p.gain) {
-                (Some(a), _) => fixtures::sensor_compliance::SensorCompliance::new(
-                    &p.kinematics,
-                    &p.sensor,
-                    rows,
-                    &[0.0; 3],
-                )?
-                .with_guidance(
-                    v(a),
-                    p.gain_along.unwrap_or(0.0),
-                    p.gain_across.unwrap_or(0.0),
-                )?,
-                (None, Some(g)) => fixtures::sensor_compliance::SensorCompliance::new(
-                    &p.kinematics,
-                    &p.sensor,
-                    rows,
-                    &[g; 3],
-                )?,
+                (Some(a), _) => {
+                    fixtures::SensorCompliance::new(&p.kinematics, &p.sensor, rows, &[0.0; 3])?
+                        .with_guidance(
+                            v(a),
+                            p.gain_along.unwrap_or(0.0),
+                            p.gain_across.unwrap_or(0.0),
+                        )?
+                }
+                (None, Some(g)) => {
+                    fixtures::SensorCompliance::new(&p.kinematics, &p.sensor, rows, &[g; 3])?
+                }
                 (None, None) => {
                     return Err(Error::Scenario {
                         scenario: scenario.name.clone(),
@@ -202,7 +180,7 @@ fn add_one(
             controller.add(name, f)?;
         }
         ConstraintKind::Rcm(p) => {
-            let f = fixtures::rcm::Rcm::new(
+            let f = fixtures::Rcm::new(
                 &p.kinematics,
                 v(p.shaft_axis),
                 v(p.point),
@@ -213,7 +191,7 @@ fn add_one(
             controller.add(name, f)?;
         }
         ConstraintKind::Mesh(p) => {
-            let f = fixtures::mesh::MeshForbiddenRegion::cuboid(
+            let f = fixtures::MeshForbiddenRegion::cuboid(
                 &p.kinematics,
                 v(p.center),
                 v(p.half_extents),

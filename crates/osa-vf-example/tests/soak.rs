@@ -25,9 +25,8 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use osa_vf_example::sim::status_label;
 use osa_vf_example::{RunOptions, Scenario, Simulation};
 use saw_controllers::fixtures::{
-    damping::Damping, follow::CartesianRows, joint_acceleration_limits::JointAccelerationLimits,
-    joint_position::JointPosition, plane::Plane, polytope::Polytope,
-    sensor_compliance::SensorCompliance, sphere::Sphere,
+    CartesianRows, Damping, JointAccelerationLimits, JointPosition, Plane, Polytope,
+    SensorCompliance, Sphere,
 };
 use saw_controllers::{
     Command, ConstantFixture, Controller, CycleStatus, Fixture, VfData, VfDataPiece,

@@ -9,8 +9,8 @@ mod counting;
 use nalgebra::{DMatrix, DVector, Vector3};
 use nmr_control_optimizer::{Block, BlockSize};
 use point_robot::point_state;
-use saw_controllers::fixtures::joint_velocity_limits::JointVelocityLimits;
-use saw_controllers::fixtures::{damping::Damping, plane::Plane};
+use saw_controllers::fixtures::JointVelocityLimits;
+use saw_controllers::fixtures::{Damping, Plane};
 use saw_controllers::{
     BLOCKED_RECOVERY_TOLERANCE, ConstantFixture, Context, Controller, CycleStatus, Error, Fixture,
     Mode, Reads, State, VfData, VfDataPiece,

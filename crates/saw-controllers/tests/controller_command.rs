@@ -6,7 +6,7 @@ mod common;
 
 use common::{ArmState, Q_HOME};
 use nalgebra::{DMatrix, DVector};
-use saw_controllers::fixtures::joint_acceleration_limits::JointAccelerationLimits;
+use saw_controllers::fixtures::JointAccelerationLimits;
 use saw_controllers::{ConstantFixture, Controller, Mode, VfData, VfDataPiece};
 
 const A_MAX: f64 = 2.0;

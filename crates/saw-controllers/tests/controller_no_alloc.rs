@@ -8,12 +8,7 @@ use common::{ArmState, Q_HOME, arm_kinematics};
 use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
 use nmr_control_optimizer::{Block, BlockSize};
 use saw_controllers::fixtures::{
-    damping::Damping,
-    follow::{CartesianRows, Follow},
-    joint_limits::JointLimits,
-    joint_velocity_limits::JointVelocityLimits,
-    plane::Plane,
-    sphere::Sphere,
+    CartesianRows, Damping, Follow, JointLimits, JointVelocityLimits, Plane, Sphere,
 };
 use saw_controllers::{
     ConstantFixture, Context, Controller, Error, Fixture, KinematicsId, Mode, Reads, State, VfData,

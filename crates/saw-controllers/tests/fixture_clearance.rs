@@ -7,9 +7,8 @@ use parry3d_f64::math::Vector as PVector;
 use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::{Ball, Cuboid};
 use saw_controllers::fixtures::{
-    cartesian_limits::CartesianLimits, cone::Cone, cylinder::Cylinder, damping::Damping,
-    joint_limits::JointLimits, mesh::MeshForbiddenRegion, plane::Plane, polytope::Polytope,
-    rcm::Rcm, sphere::Sphere,
+    CartesianLimits, Cone, Cylinder, Damping, JointLimits, MeshForbiddenRegion, Plane, Polytope,
+    Rcm, Sphere,
 };
 use saw_controllers::{Controller, Fixture, JointState, Kinematics, Mode, Region, State};
 

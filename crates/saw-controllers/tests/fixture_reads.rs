@@ -5,13 +5,10 @@
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use saw_controllers::fixtures::{
-    cartesian_limits::CartesianLimits, cartesian_velocity::CartesianVelocity, cone::Cone,
-    cylinder::Cylinder, damping::Damping, fix_orientation::FixOrientation, follow::CartesianRows,
-    follow::Follow, joint_acceleration_limits::JointAccelerationLimits, joint_limits::JointLimits,
-    joint_position::JointPosition, joint_velocity::JointVelocity,
-    joint_velocity_limits::JointVelocityLimits, mesh::MeshForbiddenRegion, plane::Plane,
-    polytope::Polytope, rcm::Rcm, sensor_compliance::SensorCompliance, sphere::Sphere,
-    stay_on_axis::StayOnAxis,
+    CartesianLimits, CartesianRows, CartesianVelocity, Cone, Cylinder, Damping, FixOrientation,
+    Follow, JointAccelerationLimits, JointLimits, JointPosition, JointVelocity,
+    JointVelocityLimits, MeshForbiddenRegion, Plane, Polytope, Rcm, SensorCompliance, Sphere,
+    StayOnAxis,
 };
 use saw_controllers::{
     Controller, CycleStatus, Error, Fixture, JointState, Kinematics, Mode, SensorValue, State,

@@ -11,8 +11,8 @@ use mesh_shapes::{L_POLYGON, extrude};
 use nalgebra::Vector3;
 use point_robot::PointLoop;
 use saw_controllers::Error;
-use saw_controllers::fixtures::cylinder::{Cylinder, MAX_POLYGON_SIDES};
-use saw_controllers::fixtures::mesh::MeshForbiddenRegion;
+use saw_controllers::fixtures::MeshForbiddenRegion;
+use saw_controllers::fixtures::{Cylinder, MAX_POLYGON_SIDES};
 
 const PERIODS: [f64; 2] = [0.001, 0.02];
 /// The default recovery rate, m/s.

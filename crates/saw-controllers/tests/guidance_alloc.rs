@@ -5,14 +5,14 @@ mod common;
 use common::{ArmState, Q_HOME};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use nmr_control_optimizer::ControlOptimizer;
-use saw_controllers::fixtures::cartesian_velocity::CartesianVelocity;
-use saw_controllers::fixtures::damping::Damping;
-use saw_controllers::fixtures::fix_orientation::FixOrientation;
-use saw_controllers::fixtures::follow::{CartesianRows, Follow};
-use saw_controllers::fixtures::joint_position::JointPosition;
-use saw_controllers::fixtures::joint_velocity::JointVelocity;
-use saw_controllers::fixtures::sensor_compliance::SensorCompliance;
-use saw_controllers::fixtures::stay_on_axis::StayOnAxis;
+use saw_controllers::fixtures::CartesianVelocity;
+use saw_controllers::fixtures::Damping;
+use saw_controllers::fixtures::FixOrientation;
+use saw_controllers::fixtures::JointPosition;
+use saw_controllers::fixtures::JointVelocity;
+use saw_controllers::fixtures::SensorCompliance;
+use saw_controllers::fixtures::StayOnAxis;
+use saw_controllers::fixtures::{CartesianRows, Follow};
 use saw_controllers::{Context, Fixture, Mode, SensorValue};
 
 #[path = "support/counting.rs"]

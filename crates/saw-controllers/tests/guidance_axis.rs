@@ -10,11 +10,11 @@ use common::{ArmState, Q_HOME, arm_kinematics, gradient};
 use guidance_support::{close, ctx, cycle, fill};
 use nalgebra::{DVector, Isometry3, Matrix3, Matrix3xX, Translation3, UnitQuaternion, Vector3};
 use nmr_control_optimizer::ControlOptimizer;
-use saw_controllers::fixtures::cartesian_velocity::CartesianVelocity;
-use saw_controllers::fixtures::damping::Damping;
-use saw_controllers::fixtures::fix_orientation::FixOrientation;
-use saw_controllers::fixtures::follow::CartesianRows;
-use saw_controllers::fixtures::stay_on_axis::StayOnAxis;
+use saw_controllers::fixtures::CartesianRows;
+use saw_controllers::fixtures::CartesianVelocity;
+use saw_controllers::fixtures::Damping;
+use saw_controllers::fixtures::FixOrientation;
+use saw_controllers::fixtures::StayOnAxis;
 use saw_controllers::{Error, Fixture, Mode};
 
 const CONFIGS: [[f64; 7]; 3] = [

@@ -7,10 +7,10 @@ use common::{ArmState, Q_HOME, arm_kinematics, gradient};
 use guidance_support::{close, ctx, cycle, fill};
 use nalgebra::{DVector, Isometry3, Vector3};
 use nmr_control_optimizer::ControlOptimizer;
-use saw_controllers::fixtures::cartesian_velocity::CartesianVelocity;
-use saw_controllers::fixtures::damping::Damping;
-use saw_controllers::fixtures::follow::CartesianRows;
-use saw_controllers::fixtures::sensor_compliance::SensorCompliance;
+use saw_controllers::fixtures::CartesianRows;
+use saw_controllers::fixtures::CartesianVelocity;
+use saw_controllers::fixtures::Damping;
+use saw_controllers::fixtures::SensorCompliance;
 use saw_controllers::{Error, Fixture, Mode, SensorValue};
 
 const CONFIGS: [[f64; 7]; 2] = [Q_HOME, [0.5, 0.2, -0.3, -1.5, 0.4, 1.2, -0.2]];

@@ -5,10 +5,10 @@
 use std::f64::consts::FRAC_PI_2;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use saw_controllers::fixtures::follow::{
+use saw_controllers::fixtures::StayOnAxis;
+use saw_controllers::fixtures::{
     CartesianRows, DEFAULT_MAX_ANGULAR_SPEED, DEFAULT_MAX_LINEAR_SPEED, Follow,
 };
-use saw_controllers::fixtures::stay_on_axis::StayOnAxis;
 use saw_controllers::{Controller, Error, Fixture, JointState, Kinematics, Mode, State};
 
 /// A free body at the origin: joints 0-2 translate the frame "tool", joints 3-5 rotate it (J = I).

@@ -10,7 +10,7 @@ use common::{ArmState, Q_HOME, arm_kinematics, gradient};
 use guidance_support::{close, ctx, cycle, fill};
 use nalgebra::{Isometry3, Matrix6xX, Translation3, UnitQuaternion, Vector3};
 use nmr_control_optimizer::ControlOptimizer;
-use saw_controllers::fixtures::follow::{CartesianRows, Follow};
+use saw_controllers::fixtures::{CartesianRows, Follow};
 use saw_controllers::{Error, Fixture, Kinematics, Mode};
 
 const CONFIGS: [[f64; 7]; 3] = [
@@ -284,7 +284,7 @@ fn the_step_cap_bounds_each_cycle() {
 #[test]
 fn velocity_mode_gives_the_same_motion() {
     use guidance_support::reference_cycle;
-    use saw_controllers::fixtures::damping::Damping;
+    use saw_controllers::fixtures::Damping;
     let arm = ArmState::new(&CONFIGS[2]);
     let mut follow = Follow::to_pose("flange", target_pose(), CartesianRows::Full)
         .unwrap()
@@ -407,7 +407,7 @@ fn names_state_and_sizes_are_checked() {
 #[test]
 fn closed_loop_through_the_optimizer_backends() {
     use nmr_control_optimizer::{BackendKind, Settings};
-    use saw_controllers::fixtures::damping::Damping;
+    use saw_controllers::fixtures::Damping;
     let q_target = [0.4, -0.1, 0.3, -1.7, 0.3, 1.9, 0.2];
     let (goal, _) = arm_kinematics(&q_target);
     for backend in [BackendKind::ActiveSet, BackendKind::Clarabel] {

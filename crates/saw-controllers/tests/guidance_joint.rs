@@ -8,10 +8,10 @@ mod guidance_support;
 use common::{ArmState, Q_HOME};
 use guidance_support::{close, ctx, cycle, fill};
 use nmr_control_optimizer::ControlOptimizer;
-use saw_controllers::fixtures::damping::Damping;
-use saw_controllers::fixtures::follow::{CartesianRows, Follow};
-use saw_controllers::fixtures::joint_position::JointPosition;
-use saw_controllers::fixtures::joint_velocity::JointVelocity;
+use saw_controllers::fixtures::Damping;
+use saw_controllers::fixtures::JointPosition;
+use saw_controllers::fixtures::JointVelocity;
+use saw_controllers::fixtures::{CartesianRows, Follow};
 use saw_controllers::{Error, Fixture, Mode};
 
 const Q_TARGET: [f64; 7] = [0.3, -0.2, -0.1, -1.6, 0.4, 1.2, 0.1];

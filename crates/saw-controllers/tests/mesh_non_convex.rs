@@ -10,7 +10,7 @@ mod point_robot;
 use mesh_shapes::{L_POLYGON, Mesh, U_POLYGON, extrude, noisy_sphere, torus};
 use nalgebra::Vector3;
 use point_robot::PointLoop;
-use saw_controllers::fixtures::mesh::MeshForbiddenRegion;
+use saw_controllers::fixtures::MeshForbiddenRegion;
 
 /// The deepest admissible penetration with exact kinematics (rounding only), metres.
 const TOL: f64 = 1e-9;

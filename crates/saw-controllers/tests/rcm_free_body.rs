@@ -7,10 +7,10 @@ mod point_robot;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use point_robot::reversals;
-use saw_controllers::fixtures::damping::Damping;
-use saw_controllers::fixtures::follow::{CartesianRows, Follow};
-use saw_controllers::fixtures::joint_velocity_limits::JointVelocityLimits;
-use saw_controllers::fixtures::rcm::Rcm;
+use saw_controllers::fixtures::Damping;
+use saw_controllers::fixtures::JointVelocityLimits;
+use saw_controllers::fixtures::Rcm;
+use saw_controllers::fixtures::{CartesianRows, Follow};
 use saw_controllers::{Controller, JointState, Kinematics, Mode, State};
 
 const TOL: f64 = 0.002;

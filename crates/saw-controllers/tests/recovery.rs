@@ -10,19 +10,19 @@
 use std::f64::consts::PI;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use saw_controllers::fixtures::cartesian_limits::CartesianLimits;
-use saw_controllers::fixtures::cone::Cone;
-use saw_controllers::fixtures::damping::Damping;
-use saw_controllers::fixtures::follow::{CartesianRows, Follow};
-use saw_controllers::fixtures::joint_limits::JointLimits;
-use saw_controllers::fixtures::joint_position::JointPosition;
-use saw_controllers::fixtures::joint_velocity_limits::JointVelocityLimits;
+use saw_controllers::fixtures::CartesianLimits;
+use saw_controllers::fixtures::Cone;
+use saw_controllers::fixtures::Damping;
+use saw_controllers::fixtures::JointLimits;
+use saw_controllers::fixtures::JointPosition;
+use saw_controllers::fixtures::JointVelocityLimits;
+use saw_controllers::fixtures::Plane;
+use saw_controllers::fixtures::Polytope;
+use saw_controllers::fixtures::Sphere;
 use saw_controllers::fixtures::kit::{
     ANGULAR_RECOVERY_RATE, CARTESIAN_RECOVERY_RATE, JOINT_RECOVERY_RATE,
 };
-use saw_controllers::fixtures::plane::Plane;
-use saw_controllers::fixtures::polytope::Polytope;
-use saw_controllers::fixtures::sphere::Sphere;
+use saw_controllers::fixtures::{CartesianRows, Follow};
 use saw_controllers::{Controller, JointState, Kinematics, Mode, State};
 
 const V_MAX: f64 = 0.5;

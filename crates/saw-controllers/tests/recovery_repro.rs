@@ -3,13 +3,13 @@
 //! cycle (x = 0 forever), a push-out of metres per second, or a moving plane crossed by v dt per cycle.
 
 use nalgebra::{Isometry3, Vector3};
-use saw_controllers::fixtures::damping::Damping;
-use saw_controllers::fixtures::joint_acceleration_limits::JointAccelerationLimits;
-use saw_controllers::fixtures::joint_limits::JointLimits;
-use saw_controllers::fixtures::joint_position::JointPosition;
-use saw_controllers::fixtures::joint_velocity_limits::JointVelocityLimits;
-use saw_controllers::fixtures::plane::Plane;
-use saw_controllers::fixtures::sphere::Sphere;
+use saw_controllers::fixtures::Damping;
+use saw_controllers::fixtures::JointAccelerationLimits;
+use saw_controllers::fixtures::JointLimits;
+use saw_controllers::fixtures::JointPosition;
+use saw_controllers::fixtures::JointVelocityLimits;
+use saw_controllers::fixtures::Plane;
+use saw_controllers::fixtures::Sphere;
 use saw_controllers::{Controller, JointState, Kinematics, Mode, State};
 
 /// A 3-joint Cartesian point robot: q = position, J_p = I (and a fixed frame "base").

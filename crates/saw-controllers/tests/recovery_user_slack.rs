@@ -8,9 +8,9 @@ mod point_robot;
 
 use nalgebra::Vector3;
 use point_robot::PointLoop;
+use saw_controllers::fixtures::Plane;
+use saw_controllers::fixtures::Sphere;
 use saw_controllers::fixtures::kit::CARTESIAN_RECOVERY_RATE;
-use saw_controllers::fixtures::plane::Plane;
-use saw_controllers::fixtures::sphere::Sphere;
 
 const LIMIT: f64 = 0.01;
 

@@ -5,13 +5,13 @@ mod common;
 use common::{ArmState, Q_HOME};
 use nalgebra::{Isometry3, Vector3};
 use nmr_control_optimizer::ControlOptimizer;
-use saw_controllers::fixtures::cartesian_limits::CartesianLimits;
-use saw_controllers::fixtures::joint_acceleration_limits::JointAccelerationLimits;
-use saw_controllers::fixtures::joint_limits::JointLimits;
-use saw_controllers::fixtures::joint_velocity_limits::JointVelocityLimits;
-use saw_controllers::fixtures::plane::Plane;
-use saw_controllers::fixtures::polytope::Polytope;
-use saw_controllers::fixtures::sphere::Sphere;
+use saw_controllers::fixtures::CartesianLimits;
+use saw_controllers::fixtures::JointAccelerationLimits;
+use saw_controllers::fixtures::JointLimits;
+use saw_controllers::fixtures::JointVelocityLimits;
+use saw_controllers::fixtures::Plane;
+use saw_controllers::fixtures::Polytope;
+use saw_controllers::fixtures::Sphere;
 use saw_controllers::{Context, Fixture, Mode};
 
 #[path = "support/counting.rs"]

@@ -6,10 +6,10 @@ mod common;
 use common::{ArmState, Q_HOME};
 use nalgebra::{Isometry3, Vector3};
 use nmr_control_optimizer::ControlOptimizer;
-use saw_controllers::fixtures::cone::Cone;
-use saw_controllers::fixtures::cylinder::Cylinder;
-use saw_controllers::fixtures::mesh::MeshForbiddenRegion;
-use saw_controllers::fixtures::rcm::Rcm;
+use saw_controllers::fixtures::Cone;
+use saw_controllers::fixtures::Cylinder;
+use saw_controllers::fixtures::MeshForbiddenRegion;
+use saw_controllers::fixtures::Rcm;
 use saw_controllers::{Context, Fixture, Mode};
 
 #[path = "support/counting.rs"]

@@ -7,10 +7,10 @@ mod regions_b_support;
 use common::Q_HOME;
 use nalgebra::{Isometry3, Vector3};
 use regions_b_support::{Track, arm_with_tool, simulate_cross_checked};
-use saw_controllers::fixtures::cone::Cone;
-use saw_controllers::fixtures::cylinder::Cylinder;
-use saw_controllers::fixtures::mesh::MeshForbiddenRegion;
-use saw_controllers::fixtures::rcm::Rcm;
+use saw_controllers::fixtures::Cone;
+use saw_controllers::fixtures::Cylinder;
+use saw_controllers::fixtures::MeshForbiddenRegion;
+use saw_controllers::fixtures::Rcm;
 
 #[test]
 fn surgical_scene_holds_every_boundary_and_matches_the_reference() {

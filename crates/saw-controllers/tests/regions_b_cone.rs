@@ -8,7 +8,7 @@ use std::f64::consts::PI;
 use common::{ArmState, Q_HOME, arm_kinematics, gradient};
 use nalgebra::{UnitQuaternion, Vector3};
 use regions_b_support::{CONFIGS, Track, assert_close, fill, simulate};
-use saw_controllers::fixtures::cone::Cone;
+use saw_controllers::fixtures::Cone;
 use saw_controllers::{Error, Fixture, Mode};
 
 fn tool_z(q: &[f64]) -> Vector3<f64> {

@@ -8,7 +8,7 @@ use std::f64::consts::PI;
 use common::{ArmState, Q_HOME, arm_kinematics, gradient};
 use nalgebra::{Isometry3, Vector3};
 use regions_b_support::{CONFIGS, Track, assert_close, fill, simulate};
-use saw_controllers::fixtures::cylinder::Cylinder;
+use saw_controllers::fixtures::Cylinder;
 use saw_controllers::{Error, Fixture, Mode};
 
 fn flange_p(q: &[f64]) -> Vector3<f64> {

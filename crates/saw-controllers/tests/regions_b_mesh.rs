@@ -10,8 +10,8 @@ use parry3d_f64::math::Vector as PVector;
 use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::Triangle;
 use regions_b_support::{CONFIGS, Track, arm_with_tool, assert_close, fill, simulate};
+use saw_controllers::fixtures::MeshForbiddenRegion;
 use saw_controllers::fixtures::kit::RECOVERY_SLACK_COST;
-use saw_controllers::fixtures::mesh::MeshForbiddenRegion;
 use saw_controllers::{Error, Fixture, Mode};
 
 fn box_mesh(center: Vector3<f64>, h: Vector3<f64>) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {

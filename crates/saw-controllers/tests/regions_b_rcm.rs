@@ -9,7 +9,7 @@ use std::f64::consts::PI;
 use common::{Q_HOME, arm_kinematics, gradient};
 use nalgebra::{Isometry3, Vector3};
 use regions_b_support::{CONFIGS, Track, arm_with_tool, assert_close, fill, simulate};
-use saw_controllers::fixtures::rcm::Rcm;
+use saw_controllers::fixtures::Rcm;
 use saw_controllers::{Error, Fixture, Mode};
 
 const SHAFT: f64 = 0.2;

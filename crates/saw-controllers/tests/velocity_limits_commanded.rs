@@ -3,9 +3,9 @@
 //! the measured `JointState::velocities` (issue 16 §1.8): the two fixtures must see the same v_p, or the
 //! over-speed recovery slack is missing exactly when the braking interval excludes the speed limit.
 
-use saw_controllers::fixtures::joint_acceleration_limits::JointAccelerationLimits;
-use saw_controllers::fixtures::joint_position::JointPosition;
-use saw_controllers::fixtures::joint_velocity_limits::JointVelocityLimits;
+use saw_controllers::fixtures::JointAccelerationLimits;
+use saw_controllers::fixtures::JointPosition;
+use saw_controllers::fixtures::JointVelocityLimits;
 use saw_controllers::{Controller, JointState, Mode, State};
 
 const A_MAX: f64 = 10.0;

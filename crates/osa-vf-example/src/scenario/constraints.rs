@@ -90,7 +90,7 @@ pub const TYPES: [&str; 11] = [
 
 /// The most faces a polygon (`cylinder`, `rcm`) may have: the fixtures' own limit, checked here too so the
 /// error names the scenario's fixture.
-pub use saw_controllers::fixtures::cylinder::MAX_POLYGON_SIDES as MAX_SIDES;
+pub use saw_controllers::fixtures::MAX_POLYGON_SIDES as MAX_SIDES;
 
 /// The ranges the example checks itself, before the library sees the parameters: those it derives
 /// values from (`scale`) or that size the tableau (`sides`).

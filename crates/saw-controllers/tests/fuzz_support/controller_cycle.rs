@@ -21,13 +21,13 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use faer::{ColRef, MatRef};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use nmr_control_optimizer::ProblemRef;
-use saw_controllers::fixtures::cylinder::Cylinder;
-use saw_controllers::fixtures::follow::{CartesianRows, Follow};
-use saw_controllers::fixtures::joint_limits::JointLimits;
-use saw_controllers::fixtures::joint_velocity_limits::JointVelocityLimits;
-use saw_controllers::fixtures::mesh::MeshForbiddenRegion;
-use saw_controllers::fixtures::plane::Plane;
-use saw_controllers::fixtures::sphere::Sphere;
+use saw_controllers::fixtures::Cylinder;
+use saw_controllers::fixtures::JointLimits;
+use saw_controllers::fixtures::JointVelocityLimits;
+use saw_controllers::fixtures::MeshForbiddenRegion;
+use saw_controllers::fixtures::Plane;
+use saw_controllers::fixtures::Sphere;
+use saw_controllers::fixtures::{CartesianRows, Follow};
 use saw_controllers::{Controller, CycleStatus, JointState, Kinematics, Mode, State};
 
 /// Joints of the arm.

@@ -5,8 +5,8 @@
 #![allow(dead_code)]
 
 use nalgebra::{Isometry3, Vector3};
-use saw_controllers::fixtures::follow::{CartesianRows, Follow};
-use saw_controllers::fixtures::joint_velocity_limits::JointVelocityLimits;
+use saw_controllers::fixtures::JointVelocityLimits;
+use saw_controllers::fixtures::{CartesianRows, Follow};
 use saw_controllers::{Controller, Fixture, JointState, Kinematics, Mode, State};
 
 /// A 3-joint Cartesian point robot at p: joint state "xyz", kinematics "p".
