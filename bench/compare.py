@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Runs every solver on the same problems, checks that they agree, prints one table (bench/compare.sh calls it).
 
-usage: compare.py [--quick] [--problems DIR (default $NMR_PROBLEMS, ../shared/problems or ../../shared/problems)] [--seq FILE] [--out DIR] [--no-python] [--no-sequence]
+usage: compare.py [--quick] [--problems DIR (default $NMR_PROBLEMS_DIR, ../shared/problems or ../../shared/problems)] [--seq FILE] [--out DIR] [--no-python] [--no-sequence]
 
 Solvers: ours (target/release/nmr-solve FILE --repeat N: cold "us_per_solve" and, for the per-file warm
 re-solve, "us_per_solve_warm"), ours with the Clarabel backend (--backend clarabel), and, each in its own Python
@@ -302,7 +302,7 @@ def main():
     def opt(name, default):
         return args[args.index(name) + 1] if name in args else default
 
-    dev = opt("--problems", os.environ.get("NMR_PROBLEMS") or next(
+    dev = opt("--problems", os.environ.get("NMR_PROBLEMS_DIR") or next(
         (p for p in (os.path.join(ROOT, "..", "shared", "problems"), os.path.join(ROOT, "..", "..", "shared",
                                                                                   "problems")) if os.path.isdir(p)),
         os.path.join(ROOT, "..", "shared", "problems")))
@@ -434,7 +434,7 @@ def main():
                  "Sequence row: every solver timed per step around update + solve (Python: wall time including "
                  "the wrapper; quadprog and Clarabel cold each step, no warm API); OSQP, ProxQP and Clarabel over "
                  "the first 2000 steps. '!k' = k problems (or steps) failed the agreement check (listed below).")
-    lines.append("Upstream (cisst-original.md section 7, Fortran LSI): s7_bounds %.2f us, s7_dense_eq %.2f us, "
+    lines.append("Upstream cisst (its published timings of the Fortran LSI solver): s7_bounds %.2f us, s7_dense_eq %.2f us, "
                  "s7_slack %.2f us." % (UPSTREAM_US["s7_bounds"], UPSTREAM_US["s7_dense_eq"], UPSTREAM_US["s7_slack"]))
     lines.append("")
     if seq_sum:

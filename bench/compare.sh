@@ -6,12 +6,12 @@
 #
 # 1. creates bench/.venv (git-ignored) and installs the Python solvers of bench/requirements.txt from PyPI;
 # 2. builds target/release/nmr-solve and bench/rust-sequence (its own crate, not a workspace member);
-# 3. writes the section-7 families (bench/gen_problems.py -> bench/problems/) and the 10 000-step warm-start
+# 3. writes the families of upstream cisst's speed table (s7_*) (bench/gen_problems.py -> bench/problems/) and the 10 000-step warm-start
 #    sequence of a simulated Panda (bench/gen_sequence.py -> bench/out/sequence.jsonl, kept while unchanged);
 # 4. bench/compare.py: every solver in its own process on the same files, the agreement check, one table
 #    (stdout and bench/out/table.md; every number in bench/out/results.json).
 #
-# Problems: the development set ../shared/problems (or ../../shared/problems, or $NMR_PROBLEMS) by family.
+# Problems: the development set ../shared/problems (or ../../shared/problems, or $NMR_PROBLEMS_DIR) by family.
 # Needs python3 (3.9+) with venv, cargo, and PyPI + crates.io access for the first run.
 set -euo pipefail
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes the three problem families of upstream's speed table (cisst-original.md section 7) as problem files.
+"""Writes the three problem families of upstream cisst's published speed table (its Fortran LSI timings) as problem files.
 
 usage: python3 bench/gen_problems.py [OUT_DIR]        (default: bench/problems next to this script)
 

@@ -1,6 +1,6 @@
 //! Solve times, native active set against Clarabel, cold and warm.
 //!
-//! Synthetic families of upstream's timing table (cisst-original.md section 7), generated deterministically,
+//! Synthetic families of upstream cisst's published timing table, generated deterministically,
 //! and the development set's families read from `shared/problems` beside the workspace (or
 //! `$NMR_PROBLEMS_DIR`; skipped when absent). "cold": warm start off; "warm": warm start on, alternating
 //! between the problem and a copy with C and A perturbed by 1e-3 (a control cycle's change). Clarabel has no
