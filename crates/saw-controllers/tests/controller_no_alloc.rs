@@ -271,7 +271,7 @@ fn a_steady_cycle_with_six_library_fixtures_allocates_nothing_even_when_toggling
         "joint limits",
         JointLimits::new("arm", &lower, &upper)
             .unwrap()
-            .with_uniform_slacks(100.0, 0.01)
+            .with_slack(100.0, 0.01)
             .unwrap(),
     )
     .unwrap();

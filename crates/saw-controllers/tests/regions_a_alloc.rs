@@ -44,7 +44,7 @@ fn filling_does_not_allocate() {
         Plane::attached("tip", "table", Vector3::z(), p - Vector3::z() * 0.1).unwrap();
     let mut poly = Polytope::aabb("tip", p - Vector3::repeat(0.2), p + Vector3::repeat(0.2))
         .unwrap()
-        .with_slacks(1.0, 0.01)
+        .with_slack(1.0, 0.01)
         .unwrap();
     let mut ball = Sphere::outside("tip", p + Vector3::x() * 0.2, 0.05).unwrap();
     let mut ws = Sphere::inside("tip", p, 0.5).unwrap();
@@ -55,7 +55,7 @@ fn filling_does_not_allocate() {
         .unwrap();
     let mut jl = JointLimits::new("arm", &[-2.8; 7], &[2.8; 7])
         .unwrap()
-        .with_uniform_slacks(1.0, 0.01)
+        .with_slack(1.0, 0.01)
         .unwrap();
     let mut jv = JointVelocityLimits::new("arm", &[1.0; 7]).unwrap();
     let mut ja = JointAccelerationLimits::new("arm", &[5.0; 7], &[-2.8; 7], &[2.8; 7]).unwrap();

@@ -479,7 +479,7 @@ fn joint_limit_slacks_yield_by_at_most_their_limits_on_both_sides() {
             .unwrap()
             .with_margin(margin)
             .unwrap()
-            .with_slacks(&[cost; 14], &limits)
+            .with_row_slacks(&[cost; 14], &limits)
             .unwrap();
         let mut track = TrackJoints::new(target, 0.2);
         let mut vel = speed_limits();

@@ -219,7 +219,7 @@ fn polytope_rows_are_the_face_distance_gradients() {
             .unwrap()
             .with_gain(0.5)
             .unwrap()
-            .with_slacks(2.0, 0.01)
+            .with_slack(2.0, 0.01)
             .unwrap();
         let f = fill(&mut poly, &a.state, Mode::JointIncrement, 0.01);
         assert_eq!(f.a.len(), 3);
@@ -437,7 +437,7 @@ fn joint_limit_slacks_each_soften_their_own_row() {
     let limits: Vec<f64> = (0..6).map(|r| 0.01 * (1.0 + r as f64)).collect();
     let mut jl = JointLimits::new("arm", &[-1.0, -1.0, -1.0], &[1.0, 1.0, 1.0])
         .unwrap()
-        .with_slacks(&costs, &limits)
+        .with_row_slacks(&costs, &limits)
         .unwrap();
     let f = fill(&mut jl, &a.state, Mode::JointIncrement, 0.01);
     for r in 0..6 {
@@ -703,9 +703,9 @@ fn parameters_are_validated() {
     assert!(is_invalid(jl().with_margin(1.5)));
     assert!(is_invalid(jl().with_joints(&[1])));
     assert!(is_invalid(jl().with_joints(&[2, 2])));
-    assert!(is_invalid(jl().with_slacks(&[1.0; 2], &[1.0; 2])));
+    assert!(is_invalid(jl().with_row_slacks(&[1.0; 2], &[1.0; 2])));
     assert!(is_invalid(
-        jl().with_slacks(&[1.0; 4], &[1.0, 1.0, -1.0, 1.0])
+        jl().with_row_slacks(&[1.0; 4], &[1.0, 1.0, -1.0, 1.0])
     ));
     // Velocity and acceleration limits.
     assert!(is_invalid(JointVelocityLimits::new("arm", &[0.0])));
