@@ -139,9 +139,12 @@ fn add_one(
                 .target
                 .clone()
                 .unwrap_or_else(|| scenario.initial_q.clone());
-            let f = fixtures::JointPosition::new(&p.joint_state, &target)?
+            let mut f = fixtures::JointPosition::new(&p.joint_state, &target)?
                 .with_weight(p.weight)?
                 .with_gain(p.gain)?;
+            if let Some(s) = p.max_speed {
+                f = f.with_max_speed(s)?;
+            }
             controller.add(name, f)?;
         }
         ConstraintKind::StayOnAxis(p) => {
@@ -177,6 +180,9 @@ fn add_one(
                 }
             };
             f = f.with_weight(p.weight)?;
+            if let Some(s) = p.max_speed {
+                f = f.with_max_speed(s, f64::INFINITY)?;
+            }
             controller.add(name, f)?;
         }
         ConstraintKind::Rcm(p) => {

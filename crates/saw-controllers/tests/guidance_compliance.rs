@@ -213,6 +213,8 @@ fn six_row_compliance_uses_forces_and_torques() {
     let mut sc = SensorCompliance::new("flange", "ft", CartesianRows::Full, &gains)
         .unwrap()
         .with_weight(2.0)
+        .unwrap()
+        .with_max_speed(f64::INFINITY, f64::INFINITY)
         .unwrap();
     sc.initialize(&arm.state).unwrap();
     let mut opt = ControlOptimizer::new(7);
@@ -236,7 +238,10 @@ fn six_row_compliance_uses_forces_and_torques() {
         close(twist[i], gains[i] * vals[i], 1e-9, "J x = K f");
     }
     // Angular rows from a 6-value sensor read the torques.
-    let mut ang = SensorCompliance::new("flange", "ft", CartesianRows::Angular, &[1.0; 3]).unwrap();
+    let mut ang = SensorCompliance::new("flange", "ft", CartesianRows::Angular, &[1.0; 3])
+        .unwrap()
+        .with_max_speed(f64::INFINITY, f64::INFINITY)
+        .unwrap();
     ang.initialize(&arm.state).unwrap();
     let t = fill(
         &mut opt,
@@ -330,6 +335,8 @@ fn the_deadband_ignores_small_readings() {
     let mut sc = SensorCompliance::new("tool", "ft", CartesianRows::Full, &[1.0; 6])
         .unwrap()
         .with_deadband(1.0, 0.5)
+        .unwrap()
+        .with_max_speed(f64::INFINITY, f64::INFINITY)
         .unwrap();
     sc.initialize(&arm.state).unwrap();
     let dt = 0.01;

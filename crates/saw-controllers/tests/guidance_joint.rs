@@ -25,6 +25,8 @@ fn joint_position_rows_are_the_weighted_error() {
         .with_weight(w)
         .unwrap()
         .with_gain(k)
+        .unwrap()
+        .with_max_speed(f64::INFINITY)
         .unwrap();
     f.initialize(&arm.state).unwrap();
     for (mode, s) in [(Mode::JointIncrement, 1.0), (Mode::JointVelocity, dt)] {
@@ -57,6 +59,8 @@ fn joint_position_subset_reaches_its_joints_only() {
     let mut f = JointPosition::for_joints("arm", &joints, &[0.2, 1.0])
         .unwrap()
         .with_gain(0.5)
+        .unwrap()
+        .with_max_speed(f64::INFINITY)
         .unwrap();
     let mut damp = Damping::new(7, 1e-3).unwrap();
     f.initialize(&arm.state).unwrap();

@@ -235,6 +235,8 @@ fn joint_faster_than_its_velocity_limit_slows_at_the_acceleration_limit() {
             let target = JointPosition::new("j", &[10.0])
                 .unwrap()
                 .with_gain(0.1)
+                .unwrap()
+                .with_max_speed(f64::INFINITY)
                 .unwrap();
             c.add("target", target).unwrap();
             let acc = JointAccelerationLimits::new("j", &[a_max], &[-100.0], &[100.0]).unwrap();

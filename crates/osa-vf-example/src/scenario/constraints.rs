@@ -182,6 +182,9 @@ pub struct JointPositionParams {
     pub gain: f64,
     /// Weight w.
     pub weight: f64,
+    /// Largest joint speed toward the target (rad/s); the fixture's default (0.5 rad/s) when absent.
+    #[serde(default)]
+    pub max_speed: Option<f64>,
 }
 
 /// `stay_on_axis`: minimise w |a x (p + J_p dq - p_a)|.
@@ -229,6 +232,9 @@ pub struct SensorComplianceParams {
     /// Weight w.
     #[serde(default = "one")]
     pub weight: f64,
+    /// Largest commanded speed (m/s); the fixture's default (0.1 m/s) when absent.
+    #[serde(default)]
+    pub max_speed: Option<f64>,
 }
 fn force() -> String {
     "force".into()
