@@ -1,7 +1,8 @@
 //! The test arm's Jacobian agrees with finite differences of its forward kinematics.
-mod common;
+mod support;
 
-use common::{Q_HOME, arm_kinematics, gradient};
+use support::arm::{Q_HOME, arm_kinematics};
+use support::finite_differences::gradient;
 
 #[test]
 fn jacobian_matches_finite_differences() {

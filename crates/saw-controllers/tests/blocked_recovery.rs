@@ -1,14 +1,11 @@
 //! Blocked recoveries: a fixture inside its margin band whose push-out the other hard rows refuse is held
 //! (status OK, never deeper), and the report says so, naming the fixtures that hold each other.
+mod support;
 
-mod point_robot;
-
-#[path = "support/counting.rs"]
-mod counting;
+use support::point_robot::point_state;
 
 use nalgebra::{DMatrix, DVector, Vector3};
 use nmr_control_optimizer::{Block, BlockSize};
-use point_robot::point_state;
 use saw_controllers::fixtures::JointVelocityLimits;
 use saw_controllers::fixtures::{Damping, Plane};
 use saw_controllers::{
@@ -17,7 +14,7 @@ use saw_controllers::{
 };
 
 #[global_allocator]
-static GLOBAL: counting::Counting = counting::Counting;
+static GLOBAL: support::counting::Counting = support::counting::Counting;
 
 /// A point robot at z between a floor z >= 0.52 and a ceiling z <= 0.46, with damping and speed limits.
 fn between_planes(z: f64, mode: Mode) -> Controller {
@@ -211,7 +208,7 @@ fn blocked_cycles_do_not_allocate_after_warm_up() {
     for _ in 0..5 {
         c.step(0.001);
     }
-    let (named, n) = counting::counted(|| {
+    let (named, n) = support::counting::counted(|| {
         let mut named = true;
         for _ in 0..200 {
             let cmd = c.step(0.001);

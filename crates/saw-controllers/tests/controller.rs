@@ -1,9 +1,9 @@
 //! The fail-safe controller: names, activation timing, slack ranges, non-finite state and rows, conflict
 //! reports, modes.
+mod support;
 
-mod common;
+use support::arm::{ArmState, Q_HOME};
 
-use common::{ArmState, Q_HOME};
 use nalgebra::{DMatrix, DVector};
 use nmr_control_optimizer::{BackendKind, Block, BlockSize, Settings, Status};
 use saw_controllers::{
@@ -661,7 +661,7 @@ fn offsets_are_recomputed_by_the_step() {
     c.add("height", ToolHeight(None)).unwrap();
     // Move the flange by hand, without update_offsets: the step must see the moved tool.
     let q = [0.3, -0.1, 0.2, -1.7, 0.0, 1.9, 0.4];
-    let (frame, jac) = common::arm_kinematics(&q);
+    let (frame, jac) = support::arm::arm_kinematics(&q);
     let k = c.state_mut().kinematics_mut(flange);
     k.frame = frame;
     k.jacobian.copy_from(&jac);

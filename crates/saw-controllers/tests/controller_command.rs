@@ -1,10 +1,10 @@
 //! The last command the controller issued, kept apart from the measured joint velocities: the acceleration
 //! limits hold between consecutive commands whatever the robot reports as measured, and a failed cycle's
 //! command (no motion) is the next cycle's previous command.
+mod support;
 
-mod common;
+use support::arm::{ArmState, Q_HOME};
 
-use common::{ArmState, Q_HOME};
 use nalgebra::{DMatrix, DVector};
 use saw_controllers::fixtures::JointAccelerationLimits;
 use saw_controllers::{ConstantFixture, Controller, Mode, VfData, VfDataPiece};

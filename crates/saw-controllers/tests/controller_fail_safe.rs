@@ -1,13 +1,13 @@
 //! The controller's fail-safe around what fixtures supply: block sizes beyond the tableau's limits (a billion
 //! rows, usize::MAX), panics in every callback (initialize, reads, size, drop), and errors that name the
 //! kinematics, joint states, sensors and fixtures they are about.
+mod support;
 
-mod common;
+use support::arm::{ArmState, Q_HOME};
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use common::{ArmState, Q_HOME};
 use nalgebra::{DMatrix, DVector};
 use nmr_control_optimizer::{Block, BlockSize};
 use saw_controllers::controller::SizeLimits;

@@ -1,10 +1,11 @@
 //! A steady control cycle allocates nothing: six fixtures (one reading an offset kinematics of the test
 //! arm, two with slacks), the state updated in place, and fixtures toggled on and off (the toggled-back
 //! sizes were seen before, so the tableau's storage is reused).
+mod support;
 
-mod common;
+use support::arm::{ArmState, Q_HOME, arm_kinematics};
+use support::counting::counted;
 
-use common::{ArmState, Q_HOME, arm_kinematics};
 use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
 use nmr_control_optimizer::{Block, BlockSize};
 use saw_controllers::fixtures::{
@@ -15,13 +16,8 @@ use saw_controllers::{
     VfDataPiece,
 };
 
-#[path = "support/counting.rs"]
-mod counting;
-
-use counting::counted;
-
 #[global_allocator]
-static GLOBAL: counting::Counting = counting::Counting;
+static GLOBAL: support::counting::Counting = support::counting::Counting;
 
 /// Allocations made by `f` on this thread.
 fn allocations_in(f: impl FnOnce()) -> usize {

@@ -1,7 +1,11 @@
 //! Every library fixture declares what it reads: a NaN in each state object it uses (its kinematics'
 //! frame or Jacobian, the joint state behind them, its joint state, its sensor, its reference frame) fails
 //! the cycle safely, naming that fixture and that object, before the fixture fills its rows; a NaN in an
-//! object it does not use leaves its cycle OK.
+//! object it does not use leaves its cycle OK. (On a 3-joint point state; `conformance.rs` checks the reads
+//! of every fixture on the 7-joint arm.)
+mod support;
+
+use support::conformance::{Object, names, poison};
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use saw_controllers::fixtures::{
@@ -11,7 +15,7 @@ use saw_controllers::fixtures::{
     StayOnAxis,
 };
 use saw_controllers::{
-    Controller, CycleStatus, Error, Fixture, JointState, Kinematics, Mode, SensorValue, State,
+    Controller, CycleStatus, Fixture, JointState, Kinematics, Mode, SensorValue, State,
 };
 
 /// Joints of the arm (= optimizer variables).
@@ -20,19 +24,6 @@ const N: usize = 3;
 /// The tool point.
 fn p0() -> Vector3<f64> {
     Vector3::new(0.3, 0.0, 0.4)
-}
-
-/// One object of the state, by kind and name.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Object {
-    /// A NaN in the kinematics' frame (translation).
-    Frame(&'static str),
-    /// A NaN in the kinematics' Jacobian.
-    Jacobian(&'static str),
-    /// A NaN in the joint state's positions.
-    Joints(&'static str),
-    /// A NaN in the sensor's values.
-    Sensor(&'static str),
 }
 
 /// Every object of the test state.
@@ -74,38 +65,6 @@ fn state() -> State {
     s.add_sensor(SensorValue::new("ft", 6)).unwrap();
     s.add_sensor(SensorValue::new("other_sensor", 6)).unwrap();
     s
-}
-
-/// Writes a NaN into `object`.
-fn poison(s: &mut State, object: Object) {
-    match object {
-        Object::Frame(k) => {
-            let id = s.kinematics_id(k).unwrap();
-            s.kinematics_mut(id).frame.translation.vector.x = f64::NAN;
-        }
-        Object::Jacobian(k) => {
-            let id = s.kinematics_id(k).unwrap();
-            s.kinematics_mut(id).jacobian[(0, 0)] = f64::NAN;
-        }
-        Object::Joints(j) => {
-            let id = s.joint_state_id(j).unwrap();
-            s.joint_state_mut(id).positions[0] = f64::NAN;
-        }
-        Object::Sensor(name) => {
-            let id = s.sensor_id(name).unwrap();
-            s.sensor_mut(id).values[0] = f64::NAN;
-        }
-    }
-}
-
-/// The error that names `object` as the cycle's cause.
-fn names(error: &Error, object: Object) -> bool {
-    match (error, object) {
-        (Error::NonFiniteKinematics(n), Object::Frame(k) | Object::Jacobian(k)) => &**n == k,
-        (Error::NonFiniteJointState(n), Object::Joints(j)) => &**n == j,
-        (Error::NonFiniteSensor(n), Object::Sensor(s)) => &**n == s,
-        _ => false,
-    }
 }
 
 /// A fixture under test and the objects it uses. A kinematics' joint state is used with it.

@@ -4,20 +4,11 @@
 
 #[path = "fuzz_support/controller_cycle.rs"]
 mod controller_cycle;
+mod support;
+
+use support::rng::Rng;
 
 use controller_cycle::check_controller_bytes;
-
-/// xorshift64*: a fixed sequence, so a failure names a seed that reproduces it.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
-    }
-}
 
 /// Input `seed`: uniform bytes (extremes in most inputs), bytes that never select an extreme (the
 /// ordinary cycles, OK or contradictory), or a short input (baseline state with a few changes).

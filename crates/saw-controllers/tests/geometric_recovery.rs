@@ -4,12 +4,12 @@
 //! and every fixture started in its margin band or past its boundary, with joint velocity limits present,
 //! recovers (the recovery rule): OK every cycle, never farther out than the start, out within the rate's
 //! number of cycles, speed within the limits.
-mod mesh_shapes;
-mod point_robot;
+mod support;
 
-use mesh_shapes::{L_POLYGON, extrude};
+use support::mesh_shapes::{L_POLYGON, extrude};
+use support::point_robot::PointLoop;
+
 use nalgebra::Vector3;
-use point_robot::PointLoop;
 use saw_controllers::Error;
 use saw_controllers::fixtures::MeshForbiddenRegion;
 use saw_controllers::fixtures::{Cylinder, MAX_POLYGON_SIDES};

@@ -3,11 +3,12 @@
 //!
 //! (The fixtures are built without the default speed cap, `with_max_speed(+inf)`: these tests check
 //! the uncapped math, rows against finite differences and convergence at the gain's rate.)
-mod common;
-mod guidance_support;
+mod support;
 
-use common::{ArmState, Q_HOME, arm_kinematics, gradient};
-use guidance_support::{close, ctx, cycle, fill};
+use support::arm::{ArmState, Q_HOME, arm_kinematics};
+use support::finite_differences::{close, gradient};
+use support::tableau::{ctx, fill_objective, objective_cycle};
+
 use nalgebra::{DVector, Isometry3, Matrix3, Matrix3xX, Translation3, UnitQuaternion, Vector3};
 use nmr_control_optimizer::ControlOptimizer;
 use saw_controllers::fixtures::CartesianRows;
@@ -108,7 +109,7 @@ fn stay_on_axis_rows_match_finite_differences() {
         );
         for (mode, s) in [(Mode::JointIncrement, 1.0), (Mode::JointVelocity, dt)] {
             let mut opt = ControlOptimizer::new(7);
-            let t = fill(&mut opt, &mut [&mut f], &ctx(&arm.state, mode, dt)).unwrap();
+            let t = fill_objective(&mut opt, &mut [&mut f], &ctx(&arm.state, mode, dt)).unwrap();
             assert_eq!((t.c.nrows(), t.inequality_rows, t.slacks), (2, 0, 0));
             let ctc = t.c.transpose() * &t.c;
             let expect = jp.transpose() * p_proj * &jp * (w * w * s * s);
@@ -155,7 +156,7 @@ fn stay_on_axis_drives_the_tool_point_onto_the_axis_and_lets_it_slide() {
     let mut dist = vec![d0];
     for _ in 0..20 {
         let st = c(&arm);
-        let x = cycle(
+        let x = objective_cycle(
             &mut opt,
             &mut [&mut f, &mut damp],
             &ctx(&st, Mode::JointIncrement, 0.01),
@@ -183,7 +184,7 @@ fn stay_on_axis_drives_the_tool_point_onto_the_axis_and_lets_it_slide() {
         .position();
     for _ in 0..400 {
         let st = c(&arm);
-        let x = cycle(
+        let x = objective_cycle(
             &mut opt,
             &mut [&mut f, &mut damp, &mut push],
             &ctx(&st, Mode::JointIncrement, 0.01),
@@ -211,13 +212,13 @@ fn stay_on_axis_velocity_mode_gives_the_same_motion() {
     f.initialize(&arm.state).unwrap();
     let dt = 0.003;
     let mut opt = ControlOptimizer::new(7);
-    let xi = cycle(
+    let xi = objective_cycle(
         &mut opt,
         &mut [&mut f, &mut damp],
         &ctx(&arm.state, Mode::JointIncrement, dt),
     )
     .unwrap();
-    let xv = cycle(
+    let xv = objective_cycle(
         &mut opt,
         &mut [&mut f, &mut damp],
         &ctx(&arm.state, Mode::JointVelocity, dt),
@@ -250,7 +251,7 @@ fn fix_orientation_rows_are_angular_and_exact() {
             .fixed_rows::<3>(0)
             .into_owned();
         let mut opt = ControlOptimizer::new(7);
-        let t = fill(
+        let t = fill_objective(
             &mut opt,
             &mut [&mut f],
             &ctx(&arm.state, Mode::JointVelocity, dt),
@@ -292,7 +293,7 @@ fn fix_orientation_applies_the_weight_once() {
             .unwrap();
         f.initialize(&arm.state).unwrap();
         filled.push(
-            fill(
+            fill_objective(
                 &mut opt,
                 &mut [&mut f],
                 &ctx(&arm.state, Mode::JointIncrement, 0.01),
@@ -317,7 +318,7 @@ fn fix_orientation_converges_from_a_large_rotation() {
     let mut opt = ControlOptimizer::new(7);
     for _ in 0..25 {
         let st = arm.state.clone();
-        let x = cycle(
+        let x = objective_cycle(
             &mut opt,
             &mut [&mut f, &mut damp],
             &ctx(&st, Mode::JointIncrement, 0.01),
@@ -344,7 +345,7 @@ fn align_axis_rows_and_convergence() {
         .unwrap();
     f.initialize(&arm.state).unwrap();
     let mut opt = ControlOptimizer::new(7);
-    let t = fill(
+    let t = fill_objective(
         &mut opt,
         &mut [&mut f],
         &ctx(&arm.state, Mode::JointVelocity, dt),
@@ -377,7 +378,7 @@ fn align_axis_rows_and_convergence() {
     let mut damp = Damping::new(7, 1e-3).unwrap();
     for _ in 0..60 {
         let st = arm.state.clone();
-        let x = cycle(
+        let x = objective_cycle(
             &mut opt,
             &mut [&mut f, &mut damp],
             &ctx(&st, Mode::JointIncrement, dt),
@@ -454,7 +455,7 @@ fn axis_fixtures_validate_parameters() {
     let mut opt = ControlOptimizer::new(7);
     let c = ctx(&arm.state, Mode::JointIncrement, 0.01);
     assert!(matches!(
-        fill(&mut opt, &mut [&mut g], &c),
+        fill_objective(&mut opt, &mut [&mut g], &c),
         Err(Error::NonFinite { .. })
     ));
 }
@@ -476,7 +477,7 @@ fn align_axis_leaves_an_opposite_axis() {
     let mut opt = ControlOptimizer::new(7);
     for _ in 0..120 {
         let st = arm.state.clone();
-        let x = cycle(
+        let x = objective_cycle(
             &mut opt,
             &mut [&mut f, &mut damp],
             &ctx(&st, Mode::JointIncrement, 0.01),

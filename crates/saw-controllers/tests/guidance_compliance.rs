@@ -1,10 +1,11 @@
 //! CartesianVelocity and SensorCompliance: rows against finite differences, the tool moving with the
 //! commanded twist / along the force, anisotropic guidance, modes and validation.
-mod common;
-mod guidance_support;
+mod support;
 
-use common::{ArmState, Q_HOME, arm_kinematics, gradient};
-use guidance_support::{close, ctx, cycle, fill};
+use support::arm::{ArmState, Q_HOME, arm_kinematics};
+use support::finite_differences::{close, gradient};
+use support::tableau::{ctx, fill_objective, objective_cycle};
+
 use nalgebra::{DVector, Isometry3, Vector3};
 use nmr_control_optimizer::ControlOptimizer;
 use saw_controllers::fixtures::CartesianRows;
@@ -59,7 +60,7 @@ fn cartesian_velocity_rows_match_finite_differences() {
         f.initialize(&arm.state).unwrap();
         for (mode, s) in [(Mode::JointIncrement, 1.0), (Mode::JointVelocity, dt)] {
             let mut opt = ControlOptimizer::new(7);
-            let t = fill(&mut opt, &mut [&mut f], &ctx(&arm.state, mode, dt)).unwrap();
+            let t = fill_objective(&mut opt, &mut [&mut f], &ctx(&arm.state, mode, dt)).unwrap();
             assert_eq!((t.c.nrows(), t.inequality_rows, t.slacks), (6, 0, 0));
             // Linear rows: gradients of the tool point's coordinates (offset kinematics).
             for k in 0..3 {
@@ -93,7 +94,7 @@ fn cartesian_velocity_moves_the_tool_with_the_twist() {
         let n = 200;
         for _ in 0..n {
             let st = arm.state.clone();
-            let x = cycle(&mut opt, &mut [&mut f], &ctx(&st, mode, dt)).unwrap();
+            let x = objective_cycle(&mut opt, &mut [&mut f], &ctx(&st, mode, dt)).unwrap();
             step(&mut arm, &x, s);
         }
         // 2 s at v: the first-order integration drifts by O(|step|^2) per cycle only.
@@ -121,7 +122,7 @@ fn compliance_moves_the_tool_along_the_force() {
     sc.initialize(&arm.state).unwrap();
     let mut opt = ControlOptimizer::new(7);
     // One cycle's rows: C = w s J_p, d = K f dt.
-    let t = fill(
+    let t = fill_objective(
         &mut opt,
         &mut [&mut sc],
         &ctx(&arm.state, Mode::JointIncrement, dt),
@@ -141,7 +142,7 @@ fn compliance_moves_the_tool_along_the_force() {
     let n = 300;
     for _ in 0..n {
         let st = arm.state.clone();
-        let x = cycle(
+        let x = objective_cycle(
             &mut opt,
             &mut [&mut sc, &mut damp],
             &ctx(&st, Mode::JointIncrement, dt),
@@ -180,7 +181,7 @@ fn anisotropic_guidance_moves_along_the_direction_only() {
     let p0 = tool_position(&arm);
     for _ in 0..200 {
         let st = arm.state.clone();
-        let x = cycle(
+        let x = objective_cycle(
             &mut opt,
             &mut [&mut sc, &mut damp],
             &ctx(&st, Mode::JointVelocity, dt),
@@ -216,7 +217,7 @@ fn six_row_compliance_uses_forces_and_torques() {
         .unwrap();
     sc.initialize(&arm.state).unwrap();
     let mut opt = ControlOptimizer::new(7);
-    let t = fill(
+    let t = fill_objective(
         &mut opt,
         &mut [&mut sc],
         &ctx(&arm.state, Mode::JointVelocity, dt),
@@ -238,7 +239,7 @@ fn six_row_compliance_uses_forces_and_torques() {
     // Angular rows from a 6-value sensor read the torques.
     let mut ang = SensorCompliance::new("flange", "ft", CartesianRows::Angular, &[1.0; 3]).unwrap();
     ang.initialize(&arm.state).unwrap();
-    let t = fill(
+    let t = fill_objective(
         &mut opt,
         &mut [&mut ang],
         &ctx(&arm.state, Mode::JointVelocity, dt),
@@ -314,12 +315,12 @@ fn compliance_and_velocity_validate_parameters_and_state() {
     let mut opt = ControlOptimizer::new(7);
     let c = ctx(&arm.state, Mode::JointIncrement, 0.01);
     assert!(matches!(
-        fill(&mut opt, &mut [&mut sc], &c),
+        fill_objective(&mut opt, &mut [&mut sc], &c),
         Err(Error::NonFinite { .. })
     ));
     let mut cv = CartesianVelocity::new("tool", CartesianRows::Linear);
     assert!(matches!(
-        fill(&mut opt, &mut [&mut cv], &c),
+        fill_objective(&mut opt, &mut [&mut cv], &c),
         Err(Error::NotInitialized)
     ));
 }
@@ -334,7 +335,7 @@ fn the_deadband_ignores_small_readings() {
     sc.initialize(&arm.state).unwrap();
     let dt = 0.01;
     let mut opt = ControlOptimizer::new(7);
-    let t = fill(
+    let t = fill_objective(
         &mut opt,
         &mut [&mut sc],
         &ctx(&arm.state, Mode::JointIncrement, dt),
@@ -346,7 +347,7 @@ fn the_deadband_ignores_small_readings() {
     arm.state
         .sensor_mut(id)
         .set_values(&[3.0, 4.0, 0.0, 0.0, 0.2, 0.0]);
-    let t = fill(
+    let t = fill_objective(
         &mut opt,
         &mut [&mut sc],
         &ctx(&arm.state, Mode::JointIncrement, dt),

@@ -3,11 +3,12 @@
 //!
 //! (The fixtures are built without the default speed cap, `with_max_speed(+inf)`: these tests check
 //! the uncapped math, rows against finite differences and convergence at the gain's rate.)
-mod common;
-mod guidance_support;
+mod support;
 
-use common::{ArmState, Q_HOME, arm_kinematics, gradient};
-use guidance_support::{close, ctx, cycle, fill};
+use support::arm::{ArmState, Q_HOME, arm_kinematics};
+use support::finite_differences::{close, gradient};
+use support::tableau::{ctx, fill_objective, objective_cycle, reference_cycle};
+
 use nalgebra::{Isometry3, Matrix6xX, Translation3, UnitQuaternion, Vector3};
 use nmr_control_optimizer::ControlOptimizer;
 use saw_controllers::fixtures::{CartesianRows, Follow};
@@ -66,7 +67,8 @@ fn rows_match_finite_differences_of_the_pose() {
         let fd = fd_jacobian(&q);
         for (mode, s) in [(Mode::JointIncrement, 1.0), (Mode::JointVelocity, dt)] {
             let mut opt = ControlOptimizer::new(7);
-            let t = fill(&mut opt, &mut [&mut follow], &ctx(&arm.state, mode, dt)).unwrap();
+            let t =
+                fill_objective(&mut opt, &mut [&mut follow], &ctx(&arm.state, mode, dt)).unwrap();
             assert_eq!(
                 (t.c.nrows(), t.inequality_rows, t.equality_rows, t.slacks),
                 (6, 0, 0, 0)
@@ -106,7 +108,7 @@ fn linear_and_angular_rows_pick_the_jacobian_rows() {
             .unwrap();
         f.initialize(&arm.state).unwrap();
         let mut opt = ControlOptimizer::new(7);
-        let t = fill(
+        let t = fill_objective(
             &mut opt,
             &mut [&mut f],
             &ctx(&arm.state, Mode::JointIncrement, 0.01),
@@ -130,7 +132,7 @@ fn drive(follow: &mut Follow, arm: &mut ArmState, cycles: usize) -> Vec<(f64, f6
     for _ in 0..cycles {
         let (e_p, e_r) = follow.error(&arm.state).unwrap();
         errors.push((e_p.norm(), e_r.norm()));
-        let x = cycle(
+        let x = objective_cycle(
             &mut opt,
             &mut [follow],
             &ctx(&arm.state, Mode::JointIncrement, 0.01),
@@ -252,7 +254,7 @@ fn the_step_cap_bounds_each_cycle() {
     let (e0p, e0r) = follow.error(&arm.state).unwrap();
     let (ep0, er0) = (e0p.norm(), e0r.norm());
     for c in 0..400 {
-        let x = cycle(
+        let x = objective_cycle(
             &mut opt,
             &mut [&mut follow],
             &ctx(&arm.state, Mode::JointIncrement, 0.01),
@@ -283,7 +285,6 @@ fn the_step_cap_bounds_each_cycle() {
 
 #[test]
 fn velocity_mode_gives_the_same_motion() {
-    use guidance_support::reference_cycle;
     use saw_controllers::fixtures::Damping;
     let arm = ArmState::new(&CONFIGS[2]);
     let mut follow = Follow::to_pose("flange", target_pose(), CartesianRows::Full)
@@ -306,8 +307,8 @@ fn velocity_mode_gives_the_same_motion() {
         close(x_vel[j] * dt, x_inc[j], 1e-12, "x_vel dt vs x_inc");
     }
     // Damped (unique optimum), through the native solver.
-    let x_inc = cycle(&mut opt, &mut [&mut follow, &mut damp], &inc).unwrap();
-    let x_vel = cycle(&mut opt, &mut [&mut follow, &mut damp], &vel).unwrap();
+    let x_inc = objective_cycle(&mut opt, &mut [&mut follow, &mut damp], &inc).unwrap();
+    let x_vel = objective_cycle(&mut opt, &mut [&mut follow, &mut damp], &vel).unwrap();
     for j in 0..7 {
         close(x_vel[j] * dt, x_inc[j], 1e-10, "x_vel dt vs x_inc (solver)");
     }
@@ -361,34 +362,34 @@ fn names_state_and_sizes_are_checked() {
     let mut opt = ControlOptimizer::new(7);
     let c = ctx(&arm.state, Mode::JointIncrement, 0.01);
     assert!(matches!(
-        fill(&mut opt, &mut [&mut f], &c),
+        fill_objective(&mut opt, &mut [&mut f], &c),
         Err(Error::NotInitialized)
     ));
     f.initialize(&arm.state).unwrap();
     // Fewer optimizer variables than Jacobian columns.
     let mut small = ControlOptimizer::new(6);
     assert!(matches!(
-        fill(&mut small, &mut [&mut f], &c),
+        fill_objective(&mut small, &mut [&mut f], &c),
         Err(Error::SizeMismatch { .. })
     ));
     // More variables is fine: the extra columns stay zero.
     let mut big = ControlOptimizer::new(9);
-    let t = fill(&mut big, &mut [&mut f], &c).unwrap();
+    let t = fill_objective(&mut big, &mut [&mut f], &c).unwrap();
     assert!((0..6).all(|i| t.c[(i, 7)] == 0.0 && t.c[(i, 8)] == 0.0));
     // A slightly non-unit quaternion in the state is renormalised (upstream's FromNormalized); a zero one
     // is an error.
-    let t_unit = fill(&mut opt, &mut [&mut f], &c).unwrap();
+    let t_unit = fill_objective(&mut opt, &mut [&mut f], &c).unwrap();
     let rot = arm.state.kinematics(arm.flange).frame.rotation;
     arm.state.kinematics_mut(arm.flange).frame.rotation =
         UnitQuaternion::new_unchecked(rot.into_inner() * 1.001);
     let c = ctx(&arm.state, Mode::JointIncrement, 0.01);
-    let t_scaled = fill(&mut opt, &mut [&mut f], &c).unwrap();
+    let t_scaled = fill_objective(&mut opt, &mut [&mut f], &c).unwrap();
     assert!((&t_scaled.d - &t_unit.d).norm() < 1e-12);
     arm.state.kinematics_mut(arm.flange).frame.rotation =
         UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(0.0, 0.0, 0.0, 0.0));
     let c = ctx(&arm.state, Mode::JointIncrement, 0.01);
     assert!(matches!(
-        fill(&mut opt, &mut [&mut f], &c),
+        fill_objective(&mut opt, &mut [&mut f], &c),
         Err(Error::NonFinite { .. })
     ));
     assert!(f.error(&arm.state).is_err());
@@ -397,12 +398,12 @@ fn names_state_and_sizes_are_checked() {
     arm.state.kinematics_mut(arm.flange).jacobian[(2, 3)] = f64::NAN;
     let c = ctx(&arm.state, Mode::JointIncrement, 0.01);
     assert!(matches!(
-        fill(&mut opt, &mut [&mut f], &c),
+        fill_objective(&mut opt, &mut [&mut f], &c),
         Err(Error::NonFinite { .. })
     ));
 }
 
-/// The closed loop through the optimizer's own solve (common::run_cycle), against the reference
+/// The closed loop through the optimizer's own solve (support::tableau::run_cycle), against the reference
 /// least-squares solve of the same tableau, every cycle.
 #[test]
 fn closed_loop_through_the_optimizer_backends() {
@@ -427,8 +428,9 @@ fn closed_loop_through_the_optimizer_backends() {
         let mut reference = ControlOptimizer::new(7);
         for _ in 0..15 {
             let c = ctx(&arm.state, Mode::JointIncrement, 0.01);
-            let x_ref = cycle(&mut reference, &mut [&mut follow, &mut damp], &c).unwrap();
-            let sol = common::run_cycle(&mut opt, &mut [&mut follow, &mut damp], &c).unwrap();
+            let x_ref = objective_cycle(&mut reference, &mut [&mut follow, &mut damp], &c).unwrap();
+            let sol =
+                support::tableau::run_cycle(&mut opt, &mut [&mut follow, &mut damp], &c).unwrap();
             assert!(sol.status.is_optimal(), "{:?}", sol.status);
             for j in 0..7 {
                 close(

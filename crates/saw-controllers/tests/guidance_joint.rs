@@ -2,11 +2,12 @@
 //!
 //! (The Follow here is built without its default speed cap, `with_max_speed(+inf)`: the test checks
 //! the uncapped math.)
-mod common;
-mod guidance_support;
+mod support;
 
-use common::{ArmState, Q_HOME};
-use guidance_support::{close, ctx, cycle, fill};
+use support::arm::{ArmState, Q_HOME};
+use support::finite_differences::close;
+use support::tableau::{ctx, fill_objective, objective_cycle};
+
 use nmr_control_optimizer::ControlOptimizer;
 use saw_controllers::fixtures::Damping;
 use saw_controllers::fixtures::JointPosition;
@@ -29,7 +30,7 @@ fn joint_position_rows_are_the_weighted_error() {
     f.initialize(&arm.state).unwrap();
     for (mode, s) in [(Mode::JointIncrement, 1.0), (Mode::JointVelocity, dt)] {
         let mut opt = ControlOptimizer::new(7);
-        let t = fill(&mut opt, &mut [&mut f], &ctx(&arm.state, mode, dt)).unwrap();
+        let t = fill_objective(&mut opt, &mut [&mut f], &ctx(&arm.state, mode, dt)).unwrap();
         // Objective rows only: no inequality rows, no slacks (upstream wrote slack markers into A's x part).
         assert_eq!(
             (t.c.nrows(), t.inequality_rows, t.equality_rows, t.slacks),
@@ -63,7 +64,7 @@ fn joint_position_subset_reaches_its_joints_only() {
     damp.initialize(&arm.state).unwrap();
     let mut opt = ControlOptimizer::new(7);
     for _ in 0..60 {
-        let x = cycle(
+        let x = objective_cycle(
             &mut opt,
             &mut [&mut f, &mut damp],
             &ctx(&arm.state, Mode::JointIncrement, 0.01),
@@ -92,13 +93,13 @@ fn joint_velocity_rows_and_modes() {
         .unwrap();
     f.initialize(&arm.state).unwrap();
     let mut opt = ControlOptimizer::new(7);
-    let x_vel = cycle(
+    let x_vel = objective_cycle(
         &mut opt,
         &mut [&mut f],
         &ctx(&arm.state, Mode::JointVelocity, dt),
     )
     .unwrap();
-    let x_inc = cycle(
+    let x_inc = objective_cycle(
         &mut opt,
         &mut [&mut f],
         &ctx(&arm.state, Mode::JointIncrement, dt),
@@ -108,7 +109,7 @@ fn joint_velocity_rows_and_modes() {
         close(x_vel[j], v[j], 1e-12, "velocity mode: x = v_t");
         close(x_inc[j], v[j] * dt, 1e-14, "increment mode: x = v_t dt");
     }
-    let t = fill(
+    let t = fill_objective(
         &mut opt,
         &mut [&mut f],
         &ctx(&arm.state, Mode::JointVelocity, dt),
@@ -122,7 +123,7 @@ fn joint_velocity_rows_and_modes() {
     // A subset.
     let mut g = JointVelocity::for_joints("arm", &[6, 0], &[1.0, -1.0]).unwrap();
     g.initialize(&arm.state).unwrap();
-    let t = fill(
+    let t = fill_objective(
         &mut opt,
         &mut [&mut g],
         &ctx(&arm.state, Mode::JointVelocity, dt),
@@ -159,7 +160,7 @@ fn damping_regularises_and_trades_off() {
         let mut damp = Damping::for_joint_state("arm", lambda).unwrap();
         damp.initialize(&arm.state).unwrap();
         let c = ctx(&arm.state, mode, dt);
-        let t = fill(&mut opt, &mut [&mut follow, &mut damp], &c).unwrap();
+        let t = fill_objective(&mut opt, &mut [&mut follow, &mut damp], &c).unwrap();
         assert_eq!(t.c.nrows(), 3 + 7);
         let x = t.solve();
         let dq = &x * c.increment_scale();
@@ -173,7 +174,7 @@ fn damping_regularises_and_trades_off() {
     // Only some columns: rows C[i, col_i] = w s.
     let mut damp = Damping::for_columns(&[2, 4], 0.7).unwrap();
     damp.initialize(&arm.state).unwrap();
-    let t = fill(
+    let t = fill_objective(
         &mut opt,
         &mut [&mut damp],
         &ctx(&arm.state, Mode::JointVelocity, 0.01),
@@ -248,23 +249,23 @@ fn joint_fixtures_validate_parameters_and_state() {
     let mut opt = ControlOptimizer::new(7);
     let c = ctx(&arm.state, Mode::JointIncrement, 0.01);
     assert!(matches!(
-        fill(&mut opt, &mut [&mut f], &c),
+        fill_objective(&mut opt, &mut [&mut f], &c),
         Err(Error::NotInitialized)
     ));
     f.initialize(&arm.state).unwrap();
     let mut small = ControlOptimizer::new(5);
     assert!(matches!(
-        fill(&mut small, &mut [&mut f], &c),
+        fill_objective(&mut small, &mut [&mut f], &c),
         Err(Error::SizeMismatch { .. })
     ));
     let mut damp = Damping::new(7, 1.0).unwrap();
     assert!(matches!(
-        fill(&mut small, &mut [&mut damp], &c),
+        fill_objective(&mut small, &mut [&mut damp], &c),
         Err(Error::SizeMismatch { .. })
     ));
     let bad_dt = ctx(&arm.state, Mode::JointVelocity, f64::NAN);
     assert!(matches!(
-        fill(&mut opt, &mut [&mut f], &bad_dt),
+        fill_objective(&mut opt, &mut [&mut f], &bad_dt),
         Err(Error::NonFinite { .. })
     ));
     let mut q = Q_HOME;
@@ -272,7 +273,7 @@ fn joint_fixtures_validate_parameters_and_state() {
     arm.state.joint_state_mut(arm.joints).set_positions(&q);
     let c = ctx(&arm.state, Mode::JointIncrement, 0.01);
     assert!(matches!(
-        fill(&mut opt, &mut [&mut f], &c),
+        fill_objective(&mut opt, &mut [&mut f], &c),
         Err(Error::NonFinite { .. })
     ));
 }

@@ -4,12 +4,12 @@
 //! 5120 faces (dents), at 1 ms and 20 ms, still and moving targets. Issue 16 §1.1: a point reaching the
 //! concave edge of the L got one row instead of its two faces' rows and went 0.37 mm in at 1 ms, 5 mm at
 //! 20 ms, and oscillated 0.5 mm deep with a moving target.
-mod mesh_shapes;
-mod point_robot;
+mod support;
 
-use mesh_shapes::{L_POLYGON, Mesh, U_POLYGON, extrude, noisy_sphere, torus};
+use support::mesh_shapes::{L_POLYGON, Mesh, U_POLYGON, extrude, noisy_sphere, torus};
+use support::point_robot::PointLoop;
+
 use nalgebra::Vector3;
-use point_robot::PointLoop;
 use saw_controllers::fixtures::MeshForbiddenRegion;
 
 /// The deepest admissible penetration with exact kinematics (rounding only), metres.

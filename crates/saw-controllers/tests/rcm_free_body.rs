@@ -3,10 +3,11 @@
 //! second-order term): the offset reaches the exact tolerance (issue 16 §1.7: an 8-gon held 1.85 mm instead
 //! of 2), recovery from beyond the tolerance with joint velocity limits, and no reversal added to the tip's
 //! motion at 20 ms with a moving target.
-mod point_robot;
+mod support;
+
+use support::point_robot::reversals;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use point_robot::reversals;
 use saw_controllers::fixtures::Damping;
 use saw_controllers::fixtures::JointVelocityLimits;
 use saw_controllers::fixtures::Rcm;

@@ -3,11 +3,11 @@
 //! pushed out at the recovery rate, never faster, whatever the slack's limit and cost. (The kit's first
 //! version kept the slack on those rows and raised the push-out cap to `rate dt + l`: an expensive slack
 //! of 10 mm then pushed the point out by millimetres per cycle, metres per second.)
+mod support;
 
-mod point_robot;
+use support::point_robot::PointLoop;
 
 use nalgebra::Vector3;
-use point_robot::PointLoop;
 use saw_controllers::fixtures::Plane;
 use saw_controllers::fixtures::Sphere;
 use saw_controllers::fixtures::kit::CARTESIAN_RECOVERY_RATE;

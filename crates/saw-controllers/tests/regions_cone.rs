@@ -1,13 +1,16 @@
 //! Cone fixture (tool axis within a cone of directions): rows against finite differences, degenerate cases,
 //! parameter validation, modes, and closed loops on the test arm.
-mod common;
-mod regions_b_support;
+mod support;
+
+use support::arm::{ArmState, CONFIGS, Q_HOME, arm_kinematics};
+use support::closed_loop::simulate;
+use support::finite_differences::{assert_close, gradient};
+use support::objectives::Track;
+use support::tableau::fixture_rows;
 
 use std::f64::consts::PI;
 
-use common::{ArmState, Q_HOME, arm_kinematics, gradient};
 use nalgebra::{UnitQuaternion, Vector3};
-use regions_b_support::{CONFIGS, Track, assert_close, fill, simulate};
 use saw_controllers::fixtures::Cone;
 use saw_controllers::{Error, Fixture, Mode};
 
@@ -39,7 +42,7 @@ fn row_is_minus_the_gradient_of_the_angle() {
             .unwrap();
         let arm = ArmState::new(q);
         cone.initialize(&arm.state).unwrap();
-        let f = fill(&mut cone, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+        let f = fixture_rows(&mut cone, &arm.state, Mode::JointIncrement, 0.01).unwrap();
         let g = gradient(|q| angle(&tool_z(q), &a), q, 1e-6);
         let minus_g: Vec<f64> = g.iter().map(|x| -x).collect();
         assert_close(&f.a[0], &minus_g, 1e-8, "cone row");
@@ -72,7 +75,7 @@ fn degenerate_directions() {
     // z = a: no constraint this cycle (0 x >= negative).
     let mut cone = Cone::new("flange", Vector3::z(), z0, 0.3).unwrap();
     cone.initialize(&arm.state).unwrap();
-    let f = fill(&mut cone, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+    let f = fixture_rows(&mut cone, &arm.state, Mode::JointIncrement, 0.01).unwrap();
     assert!(f.a[0].iter().all(|x| x.abs() < 1e-6));
     assert!((f.b[0] + 0.3).abs() < 1e-9);
     // z = -a: a perpendicular rotation is required, at the recovery rate (0.1 rad/s for 0.01 s), not
@@ -82,7 +85,7 @@ fn degenerate_directions() {
         .with_gain(0.5)
         .unwrap();
     cone.initialize(&arm.state).unwrap();
-    let f = fill(&mut cone, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+    let f = fixture_rows(&mut cone, &arm.state, Mode::JointIncrement, 0.01).unwrap();
     assert!(f.a[0].iter().all(|x| x.is_finite()));
     assert!(f.a[0].iter().map(|x| x * x).sum::<f64>() > 0.1);
     assert!((f.b[0] - 0.1 * 0.01).abs() < 1e-12);
@@ -99,8 +102,8 @@ fn velocity_mode_scales_the_x_coefficients_by_dt() {
         .unwrap();
     cone.initialize(&arm.state).unwrap();
     let dt = 0.002;
-    let inc = fill(&mut cone, &arm.state, Mode::JointIncrement, dt).unwrap();
-    let vel = fill(&mut cone, &arm.state, Mode::JointVelocity, dt).unwrap();
+    let inc = fixture_rows(&mut cone, &arm.state, Mode::JointIncrement, dt).unwrap();
+    let vel = fixture_rows(&mut cone, &arm.state, Mode::JointVelocity, dt).unwrap();
     let scaled: Vec<f64> = inc.a[0].iter().map(|x| x * dt).collect();
     assert_close(&vel.a[0], &scaled, 1e-15, "velocity row");
     assert_eq!(vel.b, inc.b);
@@ -147,7 +150,7 @@ fn parameters_are_validated() {
     cone.initialize(&arm.state).unwrap();
     arm.state.kinematics_mut(arm.flange).jacobian[(4, 1)] = f64::INFINITY;
     assert!(matches!(
-        fill(&mut cone, &arm.state, Mode::JointIncrement, 0.01),
+        fixture_rows(&mut cone, &arm.state, Mode::JointIncrement, 0.01),
         Err(Error::NonFinite { .. })
     ));
 }
@@ -206,7 +209,7 @@ fn closed_loop_tool_axis_stays_in_the_cone() {
 fn joint_velocity_mode_gives_the_same_motion() {
     let (_, _, q_inc, x_inc) = tilt_loop(Mode::JointIncrement, 60);
     let (_, _, q_vel, x_vel) = tilt_loop(Mode::JointVelocity, 60);
-    let tol = regions_b_support::agreement();
+    let tol = support::closed_loop::agreement();
     assert_close(&q_inc, &q_vel, tol, "final q");
     for (xi, xv) in x_inc.iter().zip(&x_vel) {
         let scaled: Vec<f64> = xv.iter().map(|v| v * 0.01).collect();

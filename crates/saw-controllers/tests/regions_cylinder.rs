@@ -1,13 +1,16 @@
 //! Cylinder (tube / rod) fixture: rows against finite differences, parameter validation, modes, slack, and
 //! closed loops on the test arm.
-mod common;
-mod regions_b_support;
+mod support;
+
+use support::arm::{ArmState, CONFIGS, Q_HOME, arm_kinematics};
+use support::closed_loop::simulate;
+use support::finite_differences::{assert_close, gradient};
+use support::objectives::Track;
+use support::tableau::fixture_rows;
 
 use std::f64::consts::PI;
 
-use common::{ArmState, Q_HOME, arm_kinematics, gradient};
 use nalgebra::{Isometry3, Vector3};
-use regions_b_support::{CONFIGS, Track, assert_close, fill, simulate};
 use saw_controllers::fixtures::Cylinder;
 use saw_controllers::{Error, Fixture, Mode};
 
@@ -37,7 +40,7 @@ fn inside_rows_match_finite_differences() {
             .unwrap();
         let arm = ArmState::new(&q);
         cyl.initialize(&arm.state).unwrap();
-        let filled = fill(&mut cyl, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+        let filled = fixture_rows(&mut cyl, &arm.state, Mode::JointIncrement, 0.01).unwrap();
         assert_eq!(filled.a.len(), sides);
         let delta = radial(&a, &u, &p0);
         let e1 = delta.normalize();
@@ -71,7 +74,7 @@ fn outside_row_is_the_gradient_of_the_distance_with_a_unit_normal() {
             .unwrap();
         let arm = ArmState::new(&q);
         cyl.initialize(&arm.state).unwrap();
-        let filled = fill(&mut cyl, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+        let filled = fixture_rows(&mut cyl, &arm.state, Mode::JointIncrement, 0.01).unwrap();
         assert_eq!(filled.a.len(), 1);
         let dist = |q: &[f64]| radial(&a, &axis, &flange_p(q)).norm();
         let g = gradient(dist, &q, 1e-6);
@@ -119,8 +122,8 @@ fn velocity_mode_scales_the_x_coefficients_by_dt() {
     ] {
         let arm = ArmState::new(&q);
         cyl.initialize(&arm.state).unwrap();
-        let inc = fill(&mut cyl, &arm.state, Mode::JointIncrement, dt).unwrap();
-        let vel = fill(&mut cyl, &arm.state, Mode::JointVelocity, dt).unwrap();
+        let inc = fixture_rows(&mut cyl, &arm.state, Mode::JointIncrement, dt).unwrap();
+        let vel = fixture_rows(&mut cyl, &arm.state, Mode::JointVelocity, dt).unwrap();
         for i in 0..inc.a.len() {
             let scaled: Vec<f64> = inc.a[i].iter().map(|x| x * dt).collect();
             assert_close(&vel.a[i], &scaled, 1e-15, "velocity row");
@@ -141,7 +144,7 @@ fn slack_softens_every_row() {
         .unwrap();
     let arm = ArmState::new(&q);
     cyl.initialize(&arm.state).unwrap();
-    let f = fill(&mut cyl, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+    let f = fixture_rows(&mut cyl, &arm.state, Mode::JointIncrement, 0.01).unwrap();
     assert_eq!(f.a_slack.len(), 5);
     for row in &f.a_slack {
         // The slack moves the boundary (coefficient k), not the per-cycle rate.
@@ -203,13 +206,13 @@ fn state_errors() {
     assert!(matches!(cyl.initialize(&arm.state), Err(Error::UnknownKinematics(n)) if n == "nope"));
     let mut cyl = Cylinder::outside("flange", Vector3::zeros(), Vector3::z(), 0.1).unwrap();
     assert!(matches!(
-        fill(&mut cyl, &arm.state, Mode::JointIncrement, 0.01),
+        fixture_rows(&mut cyl, &arm.state, Mode::JointIncrement, 0.01),
         Err(Error::NotInitialized)
     ));
     cyl.initialize(&arm.state).unwrap();
     arm.state.kinematics_mut(arm.flange).jacobian[(2, 3)] = f64::NAN;
     assert!(matches!(
-        fill(&mut cyl, &arm.state, Mode::JointIncrement, 0.01),
+        fixture_rows(&mut cyl, &arm.state, Mode::JointIncrement, 0.01),
         Err(Error::NonFinite { .. })
     ));
 }
@@ -221,7 +224,7 @@ fn tool_offset() -> Isometry3<f64> {
 #[test]
 fn closed_loop_inside_tube_never_leaves() {
     // Tool point inside a vertical tube of radius 3 cm; the target is 20 cm away radially and 10 cm up.
-    let (mut arm, tool) = regions_b_support::arm_with_tool(&Q_HOME, tool_offset());
+    let (mut arm, tool) = support::arm::arm_with_tool(&Q_HOME, tool_offset());
     let p0 = arm.state.kinematics(tool).position();
     let (r, m, sides) = (0.03, 0.005, 8);
     let u = Vector3::new(0.1, 0.0, 1.0).normalize();
@@ -260,7 +263,7 @@ fn closed_loop_inside_tube_never_leaves() {
 #[test]
 fn closed_loop_outside_rod_is_never_entered() {
     // A vertical rod of radius 4 cm between the tool point and its target.
-    let (mut arm, tool) = regions_b_support::arm_with_tool(&Q_HOME, tool_offset());
+    let (mut arm, tool) = support::arm::arm_with_tool(&Q_HOME, tool_offset());
     let p0 = arm.state.kinematics(tool).position();
     let (r, m) = (0.04, 0.005);
     let a = p0 + Vector3::new(0.1, 0.005, 0.0);
@@ -301,7 +304,7 @@ fn closed_loop_outside_rod_is_never_entered() {
 
 #[test]
 fn closed_loop_slack_yields_by_at_most_its_limit() {
-    let (mut arm, tool) = regions_b_support::arm_with_tool(&Q_HOME, tool_offset());
+    let (mut arm, tool) = support::arm::arm_with_tool(&Q_HOME, tool_offset());
     let p0 = arm.state.kinematics(tool).position();
     let (r, limit) = (0.04, 0.01);
     let a = p0 + Vector3::new(0.1, 0.005, 0.0);
@@ -336,7 +339,7 @@ fn closed_loop_slack_yields_by_at_most_its_limit() {
 fn joint_velocity_mode_gives_the_same_motion() {
     let dt = 0.01;
     let run = |mode: Mode| {
-        let (mut arm, tool) = regions_b_support::arm_with_tool(&Q_HOME, tool_offset());
+        let (mut arm, tool) = support::arm::arm_with_tool(&Q_HOME, tool_offset());
         let p0 = arm.state.kinematics(tool).position();
         let a = p0 + Vector3::new(0.01, 0.0, 0.0);
         let mut cyl = Cylinder::inside("tool", a, Vector3::z(), 0.03, 8).unwrap();
@@ -354,13 +357,13 @@ fn joint_velocity_mode_gives_the_same_motion() {
     };
     let (q_inc, x_inc) = run(Mode::JointIncrement);
     let (q_vel, x_vel) = run(Mode::JointVelocity);
-    assert_close(&q_inc, &q_vel, regions_b_support::agreement(), "final q");
+    assert_close(&q_inc, &q_vel, support::closed_loop::agreement(), "final q");
     for (xi, xv) in x_inc.iter().zip(&x_vel) {
         let scaled: Vec<f64> = xv.iter().map(|v| v * dt).collect();
         assert_close(
             xi,
             &scaled,
-            regions_b_support::agreement(),
+            support::closed_loop::agreement(),
             "x_vel dt = x_inc",
         );
     }

@@ -1,15 +1,18 @@
 //! Mesh forbidden-region fixture: mesh validation, rows against finite differences of the point-triangle
 //! distances (computed independently with parry), the varying row count, the upstream edge-normal bug,
 //! modes, slack, and closed loops (a tool point driven into a box) on the test arm.
-mod common;
-mod regions_b_support;
+mod support;
 
-use common::{ArmState, Q_HOME, arm_kinematics, gradient};
+use support::arm::{ArmState, CONFIGS, Q_HOME, arm_kinematics, arm_with_tool};
+use support::closed_loop::simulate;
+use support::finite_differences::{assert_close, gradient};
+use support::objectives::Track;
+use support::tableau::fixture_rows;
+
 use nalgebra::{Isometry3, Vector3};
 use parry3d_f64::math::Vector as PVector;
 use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::Triangle;
-use regions_b_support::{CONFIGS, Track, arm_with_tool, assert_close, fill, simulate};
 use saw_controllers::fixtures::MeshForbiddenRegion;
 use saw_controllers::fixtures::kit::RECOVERY_SLACK_COST;
 use saw_controllers::{Error, Fixture, Mode};
@@ -185,7 +188,7 @@ fn rows_match_finite_differences_of_triangle_distances() {
                 .unwrap();
             let arm = ArmState::new(&q);
             mesh.initialize(&arm.state).unwrap();
-            let f = fill(&mut mesh, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+            let f = fixture_rows(&mut mesh, &arm.state, Mode::JointIncrement, 0.01).unwrap();
             // Expected: one row per distinct closest point within b (each triangle's distance d_t).
             let p = flange_p(&q);
             let mut expected: Vec<(usize, Vector3<f64>, f64)> = Vec::new();
@@ -239,7 +242,7 @@ fn rows_come_and_go_and_are_capped() {
             .unwrap();
     far.initialize(&arm.state).unwrap();
     assert_eq!(
-        fill(&mut far, &arm.state, Mode::JointIncrement, 0.01)
+        fixture_rows(&mut far, &arm.state, Mode::JointIncrement, 0.01)
             .unwrap()
             .a
             .len(),
@@ -253,7 +256,7 @@ fn rows_come_and_go_and_are_capped() {
             .with_margin(0.002)
             .unwrap();
     inside.initialize(&arm.state).unwrap();
-    let f = fill(&mut inside, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+    let f = fixture_rows(&mut inside, &arm.state, Mode::JointIncrement, 0.01).unwrap();
     assert_eq!(f.a.len(), 4 + 6);
     assert!((f.b[0] - 0.02 * 0.01).abs() < 1e-15);
     assert_eq!(f.a_slack[0], vec![0.02 * 0.01]);
@@ -271,7 +274,7 @@ fn rows_come_and_go_and_are_capped() {
     let rel = Vector3::new(0.06, 0.07, 0.08);
     let mut vertex = MeshForbiddenRegion::cuboid("flange", place(&q, rel), h, 0.05).unwrap();
     vertex.initialize(&arm.state).unwrap();
-    let f = fill(&mut vertex, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+    let f = fixture_rows(&mut vertex, &arm.state, Mode::JointIncrement, 0.01).unwrap();
     assert_eq!(f.a.len(), 1 + 6);
     assert!((f.b[0] + (0.01f64.powi(2) + 0.02f64.powi(2) + 0.03f64.powi(2)).sqrt()).abs() < 1e-12);
     // Above the top face near a corner: the top face and the two side faces (through their edges), or
@@ -279,14 +282,14 @@ fn rows_come_and_go_and_are_capped() {
     let rel = Vector3::new(0.04, 0.04, 0.06);
     let mut corner = MeshForbiddenRegion::cuboid("flange", place(&q, rel), h, 0.05).unwrap();
     corner.initialize(&arm.state).unwrap();
-    let f3 = fill(&mut corner, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+    let f3 = fixture_rows(&mut corner, &arm.state, Mode::JointIncrement, 0.01).unwrap();
     assert!(f3.a.len() >= 3 + 6, "{} rows", f3.a.len());
     let mut capped = MeshForbiddenRegion::cuboid("flange", place(&q, rel), h, 0.05)
         .unwrap()
         .with_max_rows(1)
         .unwrap();
     capped.initialize(&arm.state).unwrap();
-    let f1 = fill(&mut capped, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+    let f1 = fixture_rows(&mut capped, &arm.state, Mode::JointIncrement, 0.01).unwrap();
     assert_eq!(f1.a.len(), 1 + 6);
     // The step box shrinks to the nearest dropped feature (f3's second row, gain 1, margin 0: -d_2).
     assert!(
@@ -317,7 +320,7 @@ fn no_motion_is_feasible_beside_an_edge() {
             .with_margin(0.005)
             .unwrap();
     mesh.initialize(&arm.state).unwrap();
-    let f = fill(&mut mesh, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+    let f = fixture_rows(&mut mesh, &arm.state, Mode::JointIncrement, 0.01).unwrap();
     assert!(
         f.a.len() >= 2,
         "the top face and the +x face (through its edge)"
@@ -337,8 +340,8 @@ fn velocity_mode_and_slack() {
             .unwrap();
     mesh.initialize(&arm.state).unwrap();
     let dt = 0.002;
-    let inc = fill(&mut mesh, &arm.state, Mode::JointIncrement, dt).unwrap();
-    let vel = fill(&mut mesh, &arm.state, Mode::JointVelocity, dt).unwrap();
+    let inc = fixture_rows(&mut mesh, &arm.state, Mode::JointIncrement, dt).unwrap();
+    let vel = fixture_rows(&mut mesh, &arm.state, Mode::JointVelocity, dt).unwrap();
     assert!(inc.a.len() >= 3 + 6);
     for i in 0..inc.a.len() {
         let scaled: Vec<f64> = inc.a[i].iter().map(|x| x * dt).collect();
@@ -362,7 +365,7 @@ fn state_errors() {
     )
     .unwrap();
     assert!(matches!(
-        fill(&mut mesh, &arm.state, Mode::JointIncrement, 0.01),
+        fixture_rows(&mut mesh, &arm.state, Mode::JointIncrement, 0.01),
         Err(Error::NotInitialized)
     ));
     mesh.initialize(&arm.state).unwrap();
@@ -374,7 +377,7 @@ fn state_errors() {
         .y = f64::NAN;
     assert_eq!(mesh.size(&arm.state).inequality_rows, 0);
     assert!(matches!(
-        fill(&mut mesh, &arm.state, Mode::JointIncrement, 0.01),
+        fixture_rows(&mut mesh, &arm.state, Mode::JointIncrement, 0.01),
         Err(Error::NonFinite { .. })
     ));
 }
@@ -444,7 +447,7 @@ fn closed_loop_recovers_from_inside() {
 fn joint_velocity_mode_gives_the_same_motion() {
     let (_, _, q_inc, x_inc) = box_loop(Mode::JointIncrement, 60, false);
     let (_, _, q_vel, x_vel) = box_loop(Mode::JointVelocity, 60, false);
-    let tol = regions_b_support::agreement();
+    let tol = support::closed_loop::agreement();
     assert_close(&q_inc, &q_vel, tol, "final q");
     for (xi, xv) in x_inc.iter().zip(&x_vel) {
         let scaled: Vec<f64> = xv.iter().map(|v| v * 0.01).collect();

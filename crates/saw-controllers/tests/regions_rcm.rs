@@ -1,14 +1,17 @@
 //! Remote-centre-of-motion fixture: rows against finite differences (polygon and equality forms), the exact
 //! pi of the tessellation, parameter validation, modes, and closed loops (the shaft pivoting about the
 //! centre) on the test arm.
-mod common;
-mod regions_b_support;
+mod support;
+
+use support::arm::{CONFIGS, Q_HOME, arm_kinematics, arm_with_tool};
+use support::closed_loop::simulate;
+use support::finite_differences::{assert_close, gradient};
+use support::objectives::Track;
+use support::tableau::fixture_rows;
 
 use std::f64::consts::PI;
 
-use common::{Q_HOME, arm_kinematics, gradient};
 use nalgebra::{Isometry3, Vector3};
-use regions_b_support::{CONFIGS, Track, arm_with_tool, assert_close, fill, simulate};
 use saw_controllers::fixtures::Rcm;
 use saw_controllers::{Error, Fixture, Mode};
 
@@ -48,7 +51,7 @@ fn polygon_rows_match_finite_differences() {
             .unwrap();
         let (arm, _) = arm_with_tool(&q, offset());
         rcm.initialize(&arm.state).unwrap();
-        let f = fill(&mut rcm, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+        let f = fixture_rows(&mut rcm, &arm.state, Mode::JointIncrement, 0.01).unwrap();
         assert_eq!(f.a.len(), sides);
         let e = shaft_offset(&q, &r);
         assert!((e.norm() - 0.003).abs() < 1e-12);
@@ -88,7 +91,7 @@ fn tessellation_uses_the_exact_pi() {
         let mut rcm = Rcm::new("tool", Vector3::z(), r, sides, 0.002).unwrap();
         let (arm, _) = arm_with_tool(&q, offset());
         rcm.initialize(&arm.state).unwrap();
-        let f = fill(&mut rcm, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+        let f = fixture_rows(&mut rcm, &arm.state, Mode::JointIncrement, 0.01).unwrap();
         // sum_i u_i = 0 exactly, so the rows sum to zero.
         for j in 0..7 {
             let sum: f64 = f.a.iter().map(|row| row[j]).sum();
@@ -117,7 +120,7 @@ fn equality_rows_match_finite_differences() {
             .unwrap();
         let (arm, _) = arm_with_tool(&q, offset());
         rcm.initialize(&arm.state).unwrap();
-        let f = fill(&mut rcm, &arm.state, Mode::JointIncrement, 0.01).unwrap();
+        let f = fixture_rows(&mut rcm, &arm.state, Mode::JointIncrement, 0.01).unwrap();
         assert!(f.a.is_empty());
         assert_eq!(f.e.len(), 2);
         // The two rows span the perpendicular plane of the shaft: recover the basis from the rhs and check
@@ -155,8 +158,8 @@ fn velocity_mode_and_slack() {
         .unwrap();
     rcm.initialize(&arm.state).unwrap();
     let dt = 0.005;
-    let inc = fill(&mut rcm, &arm.state, Mode::JointIncrement, dt).unwrap();
-    let vel = fill(&mut rcm, &arm.state, Mode::JointVelocity, dt).unwrap();
+    let inc = fixture_rows(&mut rcm, &arm.state, Mode::JointIncrement, dt).unwrap();
+    let vel = fixture_rows(&mut rcm, &arm.state, Mode::JointVelocity, dt).unwrap();
     for i in 0..6 {
         let scaled: Vec<f64> = inc.a[i].iter().map(|x| x * dt).collect();
         assert_close(&vel.a[i], &scaled, 1e-15, "velocity row");
@@ -168,7 +171,7 @@ fn velocity_mode_and_slack() {
     let r0 = centre(&q, 0.0);
     let mut rcm = Rcm::new("tool", Vector3::z(), r0, 6, 0.001).unwrap();
     rcm.initialize(&arm.state).unwrap();
-    let f = fill(&mut rcm, &arm.state, Mode::JointIncrement, dt).unwrap();
+    let f = fixture_rows(&mut rcm, &arm.state, Mode::JointIncrement, dt).unwrap();
     assert!(f.a.iter().flatten().all(|x| x.is_finite()));
     for b in f.b {
         assert!((b + 0.001).abs() < 1e-12);
@@ -215,7 +218,7 @@ fn parameters_are_validated() {
     rcm.initialize(&arm.state).unwrap();
     arm.state.kinematics_mut(tool).frame.translation.vector.x = f64::NAN;
     assert!(matches!(
-        fill(&mut rcm, &arm.state, Mode::JointIncrement, 0.01),
+        fixture_rows(&mut rcm, &arm.state, Mode::JointIncrement, 0.01),
         Err(Error::NonFinite { .. })
     ));
 }
@@ -298,7 +301,7 @@ fn joint_velocity_mode_gives_the_same_motion() {
     let make = || Rcm::new("tool", Vector3::z(), Vector3::zeros(), 8, 0.001).unwrap();
     let (_, q_inc, x_inc) = pivot_loop(make(), Mode::JointIncrement, 80, 0.00115);
     let (_, q_vel, x_vel) = pivot_loop(make(), Mode::JointVelocity, 80, 0.00115);
-    let tol = regions_b_support::agreement();
+    let tol = support::closed_loop::agreement();
     assert_close(&q_inc, &q_vel, tol, "final q");
     for (xi, xv) in x_inc.iter().zip(&x_vel) {
         let scaled: Vec<f64> = xv.iter().map(|v| v * 0.01).collect();

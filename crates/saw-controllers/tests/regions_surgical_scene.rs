@@ -1,12 +1,13 @@
 //! The four fixtures together in one closed loop (a shaft through a port, its axis within a cone, the tip
 //! kept out of a box and away from a rod), solved every cycle by the project's optimizer and cross-checked
 //! against an independent Clarabel solve of the same tableau.
-mod common;
-mod regions_b_support;
+mod support;
 
-use common::Q_HOME;
+use support::arm::{Q_HOME, arm_with_tool};
+use support::closed_loop::simulate_cross_checked;
+use support::objectives::Track;
+
 use nalgebra::{Isometry3, Vector3};
-use regions_b_support::{Track, arm_with_tool, simulate_cross_checked};
 use saw_controllers::fixtures::Cone;
 use saw_controllers::fixtures::Cylinder;
 use saw_controllers::fixtures::MeshForbiddenRegion;

@@ -1,9 +1,10 @@
 //! The state store: offset kinematics against finite differences on the test arm, in-place updates, ids
 //! and layout stamps, errors.
+mod support;
 
-mod common;
+use support::arm::{ArmState, Q_HOME, arm_kinematics};
+use support::finite_differences::gradient;
 
-use common::{ArmState, Q_HOME, arm_kinematics, gradient};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use saw_controllers::{Error, JointState, Kinematics, KinematicsSource, SensorValue, State};
 

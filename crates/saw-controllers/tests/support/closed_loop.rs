@@ -1,180 +1,71 @@
-//! Test support for the regions_b fixture tests (cylinder, cone, rcm, mesh): reading back one fixture's
-//! rows, a tracking objective, and a closed-loop simulation of the test arm.
-#![allow(dead_code)]
+//! Closed loops of the test arm through the tableau protocol (no controller): one cycle solved by the
+//! project's optimizer, and loops of many cycles (q += k_s x), optionally cross-checked every cycle against
+//! an independent Clarabel solve of the same tableau.
 
-use nalgebra::{Isometry3, Vector3};
-use nmr_control_optimizer::{Block, BlockSize, ControlOptimizer};
-use saw_controllers::{Context, Error, Fixture, KinematicsId, Mode, Reads, State};
+use std::sync::atomic::{AtomicBool, Ordering};
 
-pub use crate::common::reference_solve;
-use crate::common::{ArmState, run_cycle};
+use nalgebra::Vector3;
+use nmr_control_optimizer::{BackendKind, ControlOptimizer, Settings};
+use saw_controllers::fixtures::JointVelocityLimits;
+use saw_controllers::{Context, Fixture, Mode};
 
-/// One fixture's inequality rows as filled for one cycle: x coefficients (rows x 7), slack coefficients,
-/// right-hand side, and the slack costs and limits.
-#[derive(Debug, Clone)]
-pub struct Filled {
-    pub a: Vec<Vec<f64>>,
-    pub a_slack: Vec<Vec<f64>>,
-    pub b: Vec<f64>,
-    pub e: Vec<Vec<f64>>,
-    pub f: Vec<f64>,
-    pub slack_costs: Vec<f64>,
-    pub slack_limits: Vec<f64>,
-}
+use super::arm::ArmState;
+use super::damper_rows::{arm as tip_arm, tip};
+use super::reference::reference_solve;
+use super::tableau::{fill, run_cycle};
 
-/// Fills one fixture's block (one counting and one filling pass) and reads it back.
-pub fn fill(
-    fixture: &mut dyn Fixture,
-    state: &State,
-    mode: Mode,
-    dt: f64,
-) -> Result<Filled, Error> {
-    let n = 7;
-    let mut opt = ControlOptimizer::new(n);
-    let size = fixture.size(state);
-    opt.reset_indices();
-    opt.reserve_space(size);
-    opt.allocate();
-    opt.reset_indices();
-    {
-        let mut block = opt.block(size)?;
-        let ctx = Context { state, mode, dt };
-        fixture.update_data(&ctx, &mut block)?;
-    }
-    let a = opt.inequality_matrix();
-    let b = opt.inequality_vector();
-    let e = opt.equality_matrix();
-    let f = opt.equality_vector();
-    let k = size.slacks;
-    Ok(Filled {
-        a: (0..a.nrows())
-            .map(|i| (0..n).map(|j| a[(i, j)]).collect())
-            .collect(),
-        a_slack: (0..a.nrows())
-            .map(|i| (0..k).map(|j| a[(i, n + j)]).collect())
-            .collect(),
-        b: (0..b.nrows()).map(|i| b[i]).collect(),
-        e: (0..e.nrows())
-            .map(|i| (0..n).map(|j| e[(i, j)]).collect())
-            .collect(),
-        f: (0..f.nrows()).map(|i| f[i]).collect(),
-        slack_costs: (0..k).map(|j| opt.slack_costs()[j]).collect(),
-        slack_limits: (0..k).map(|j| opt.slack_limits()[j]).collect(),
-    })
-}
+/// Set when a cycle was solved by an interior-point method (the reference solve or the Clarabel backend),
+/// whose answers are accurate to ~1e-7 only; the native active-set solver is exact to rounding.
+static INTERIOR_POINT_USED: AtomicBool = AtomicBool::new(false);
 
-/// Asserts |a - b| <= tol elementwise.
-pub fn assert_close(a: &[f64], b: &[f64], tol: f64, what: &str) {
-    assert_eq!(a.len(), b.len(), "{what}: lengths");
-    for (i, (x, y)) in a.iter().zip(b).enumerate() {
-        assert!((x - y).abs() <= tol, "{what}[{i}]: {x} vs {y} (tol {tol})");
+/// `exact` when every solve so far was the native solver's, `interior` otherwise.
+pub fn tolerance(exact: f64, interior: f64) -> f64 {
+    if INTERIOR_POINT_USED.load(Ordering::Relaxed) {
+        interior
+    } else {
+        exact
     }
 }
 
-/// Configurations for finite-difference checks.
-pub const CONFIGS: [[f64; 7]; 3] = [
-    crate::common::Q_HOME,
-    [0.5, -0.1, -0.3, -1.7, 0.4, 1.9, -0.2],
-    [-0.4, 0.3, 0.2, -2.3, -0.3, 1.2, 1.1],
-];
-
-/// The arm with a tool frame "tool" at `offset` from the flange.
-pub fn arm_with_tool(q: &[f64], offset: Isometry3<f64>) -> (ArmState, KinematicsId) {
-    let mut arm = ArmState::new(q);
-    let tool = arm
-        .state
-        .add_offset_kinematics("tool", "flange", offset)
-        .unwrap();
-    arm.set_q(q);
-    (arm, tool)
-}
-
-/// A tracking objective for tests: the origin of `kinematics` moves towards `target` at most `step` metres
-/// per cycle (rows k_s J_p x ~ clamp(target - p)), plus a small joint damping w k_s x ~ 0, and optionally an
-/// orientation hold (k_s J_w x ~ 0 with weight `hold`).
-pub struct Track {
-    pub kinematics: String,
-    pub id: Option<KinematicsId>,
-    pub target: Vector3<f64>,
-    pub step: f64,
-    pub damping: f64,
-    pub hold: f64,
-    /// Optional: rotate the tool axis `.0` (tool frame) towards the base direction `.1` by at most `.2`
-    /// radians per cycle (replaces the orientation hold).
-    pub tilt: Option<(Vector3<f64>, Vector3<f64>, f64)>,
-}
-
-impl Track {
-    pub fn new(kinematics: &str, target: Vector3<f64>, step: f64) -> Self {
-        Track {
-            kinematics: kinematics.into(),
-            id: None,
-            target,
-            step,
-            damping: 2e-2,
-            hold: 0.0,
-            tilt: None,
-        }
-    }
-}
-
-impl Fixture for Track {
-    fn initialize(&mut self, state: &State) -> Result<(), Error> {
-        self.id = Some(state.kinematics_id(&self.kinematics)?);
-        Ok(())
-    }
-
-    fn reads(&self) -> Reads<'_> {
-        Reads {
-            kinematics: self.id.as_slice(),
-            ..Reads::NOTHING
-        }
-    }
-    fn size(&self, _state: &State) -> BlockSize {
-        BlockSize::objective(3 + 3 + 7)
-    }
-
-    fn update_data(&mut self, ctx: &Context<'_>, block: &mut Block<'_>) -> Result<(), Error> {
-        let kin = ctx.state.kinematics(self.id.unwrap());
-        let ks = ctx.increment_scale();
-        let mut err = self.target - kin.position();
-        if err.norm() > self.step {
-            err *= self.step / err.norm();
-        }
-        let (wa, rot) = match self.tilt {
-            Some((t, g, step)) => {
-                let z = kin.frame.rotation * t;
-                let c = z.cross(&g);
-                let angle = c.norm().atan2(z.dot(&g));
-                let r = if c.norm() > 1e-12 {
-                    c / c.norm() * angle.min(step)
-                } else {
-                    Vector3::zeros()
-                };
-                (1.0, r)
-            }
-            None => (self.hold, Vector3::zeros()),
+/// Fills the tableau from `fixtures` (one protocol cycle) and solves it. Returns z = [x; s].
+///
+/// The project's default (native active-set) backend is used. The project's Clarabel backend is not used by
+/// default (set `REGIONS_A_BACKEND=clarabel` to use it): with its default settings it stops at its iteration
+/// limit on the joint-limit slack loop (slack costs far apart) and agrees across the two modes less closely.
+pub fn cycle(
+    opt: &mut ControlOptimizer,
+    fixtures: &mut [&mut dyn Fixture],
+    ctx: &Context<'_>,
+) -> Vec<f64> {
+    fill(opt, fixtures, ctx).unwrap();
+    if std::env::var("REGIONS_A_BACKEND").as_deref() == Ok("clarabel") {
+        // Opt-in: run the loops through the project's Clarabel backend instead.
+        let settings = Settings {
+            backend: BackendKind::Clarabel,
+            ..Settings::default()
         };
-        let o = &mut block.objective;
-        for k in 0..3 {
-            for j in 0..7 {
-                o.x[(k, j)] = ks * kin.jacobian[(k, j)];
-                o.x[(3 + k, j)] = wa * ks * kin.jacobian[(3 + k, j)];
-            }
-            o.rhs[k] = err[k];
-            o.rhs[3 + k] = wa * rot[k];
+        opt.solver_mut().set_settings(settings).unwrap();
+        INTERIOR_POINT_USED.store(true, Ordering::Relaxed);
+    }
+    match opt.solve() {
+        Ok(sol) => {
+            assert!(
+                sol.status.is_optimal(),
+                "status {:?} after {} iterations, x = {:?}",
+                sol.status,
+                sol.iterations,
+                sol.x
+            );
+            sol.x.iter().copied().collect()
         }
-        for j in 0..7 {
-            o.x[(6 + j, j)] = self.damping * ks;
-        }
-        Ok(())
+        Err(e) => panic!("solve failed: {e}"),
     }
 }
 
 /// Which solver closes the loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Backend {
-    /// The project's optimizer (`ControlOptimizer::solve`, via `common::run_cycle`).
+    /// The project's optimizer (`ControlOptimizer::solve`, via `tableau::run_cycle`).
     Optimizer,
     /// The same tableau (filled by the same protocol), exported with `to_problem` and solved by Clarabel
     /// directly: an independent reference QP solver for the fixture tests.
@@ -229,17 +120,7 @@ pub fn simulate(
                 (0..sol.x.nrows()).map(|i| sol.x[i]).collect()
             }
             Backend::Reference => {
-                opt.reset_indices();
-                for f in fixtures.iter() {
-                    opt.reserve_space(f.size(ctx.state));
-                }
-                opt.allocate();
-                opt.reset_indices();
-                for f in fixtures.iter_mut() {
-                    let size = f.size(ctx.state);
-                    let mut block = opt.block(size).unwrap();
-                    f.update_data(&ctx, &mut block).unwrap();
-                }
+                fill(&mut opt, fixtures, &ctx).unwrap();
                 let problem = opt.to_problem().unwrap();
                 reference_solve(&problem).unwrap_or_else(|| panic!("step {step}: not solved"))
             }
@@ -275,17 +156,7 @@ pub fn simulate_cross_checked(
             mode: Mode::JointIncrement,
             dt: 0.01,
         };
-        opt.reset_indices();
-        for f in fixtures.iter() {
-            opt.reserve_space(f.size(ctx.state));
-        }
-        opt.allocate();
-        opt.reset_indices();
-        for f in fixtures.iter_mut() {
-            let size = f.size(ctx.state);
-            let mut block = opt.block(size).unwrap();
-            f.update_data(&ctx, &mut block).unwrap();
-        }
+        fill(&mut opt, fixtures, &ctx).unwrap();
         let problem = opt.to_problem().unwrap();
         let reference =
             reference_solve(&problem).unwrap_or_else(|| panic!("step {step}: reference failed"));
@@ -332,4 +203,94 @@ pub fn simulate_cross_checked(
         check(arm, step, &z);
     }
     worst
+}
+
+/// The period of the [`Sim`] loops.
+pub const DT: f64 = 0.01;
+
+/// The simulated arm with a tool tip "tip" (see [`super::damper_rows`]) and its optimizer, closed through
+/// [`cycle`].
+pub struct Sim {
+    pub arm: ArmState,
+    pub opt: ControlOptimizer,
+    pub mode: Mode,
+}
+
+/// What one cycle did.
+pub struct Step {
+    /// z = [x; slacks].
+    pub z: Vec<f64>,
+    /// The joint increment dq = s x.
+    pub dq: [f64; 7],
+    /// The tip's predicted displacement J_p dq.
+    pub predicted: Vector3<f64>,
+    /// The second-order error e = p(q + dq) - p(q) - J_p dq.
+    pub error: Vector3<f64>,
+    /// The tip after the step.
+    pub p: Vector3<f64>,
+    /// The tip before the step.
+    pub p_before: Vector3<f64>,
+}
+
+impl Sim {
+    pub fn new(q: &[f64], mode: Mode) -> Self {
+        let mut arm = tip_arm(q);
+        arm.state.set_commanded_velocities(&[0.0; 7]);
+        Sim {
+            arm,
+            opt: ControlOptimizer::new(7),
+            mode,
+        }
+    }
+
+    pub fn init(&self, fixtures: &mut [&mut dyn Fixture]) {
+        for f in fixtures.iter_mut() {
+            f.initialize(&self.arm.state).unwrap();
+        }
+    }
+
+    /// One cycle: fill, solve, move (q += dq; joint velocities := dq / dt, the last command).
+    pub fn step(&mut self, fixtures: &mut [&mut dyn Fixture]) -> Step {
+        let ctx = Context {
+            state: &self.arm.state,
+            mode: self.mode,
+            dt: DT,
+        };
+        let s = ctx.increment_scale();
+        let z = cycle(&mut self.opt, fixtures, &ctx);
+        let q = self.arm.q();
+        let mut dq = [0.0; 7];
+        let mut q1 = [0.0; 7];
+        for j in 0..7 {
+            dq[j] = s * z[j];
+            q1[j] = q[j] + dq[j];
+        }
+        let tip_id = self.arm.state.kinematics_id("tip").unwrap();
+        let jac = self.arm.state.kinematics(tip_id).jacobian.clone();
+        let p_before = self.arm.state.kinematics(tip_id).position();
+        let mut predicted = Vector3::zeros();
+        for a in 0..3 {
+            for j in 0..7 {
+                predicted[a] += jac[(a, j)] * dq[j];
+            }
+        }
+        self.arm.set_q(&q1);
+        let v: Vec<f64> = dq.iter().map(|d| d / DT).collect();
+        self.arm.state.set_commanded_velocities(&v);
+        let p = self.arm.state.kinematics(tip_id).position();
+        assert!((p - tip(&q1)).norm() < 1e-12);
+        Step {
+            z,
+            dq,
+            predicted,
+            error: p - p_before - predicted,
+            p,
+            p_before,
+        }
+    }
+}
+
+/// Joint velocity limits of 1 rad/s on every joint of the arm.
+pub fn speed_limits() -> JointVelocityLimits {
+    JointVelocityLimits::new("arm", &[1.0; 7]).unwrap()
 }

@@ -1,9 +1,10 @@
 //! Non-convex closed triangle meshes for the mesh fixture's tests, counter-clockwise seen from outside:
 //! extruded polygons (an L-prism, a U-channel), a torus-like ring and a noisy subdivided sphere of a few
 //! thousand faces.
-#![allow(dead_code)]
 
 use nalgebra::Vector3;
+
+use super::rng::noise;
 
 pub type Mesh = (Vec<Vector3<f64>>, Vec<[u32; 3]>);
 
@@ -107,15 +108,6 @@ pub fn torus(centre: Vector3<f64>, big: f64, small: f64, m: u32, k: u32) -> Mesh
         }
     }
     (v, t)
-}
-
-/// A deterministic value in [-1, 1] for an integer key (a 64-bit mix).
-fn noise(key: u64) -> f64 {
-    let mut z = key.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^= z >> 31;
-    (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
 }
 
 /// An icosahedron subdivided `levels` times (20 * 4^levels faces) projected on the sphere of `radius`

@@ -1,12 +1,7 @@
-//! Support for the closed-loop tests of the limit and half-space fixtures: tracking objectives (test-local
-//! fixtures), a solve through the project's optimizer, and an independent reference solve of the same
-//! tableau by the Clarabel crate directly (a cross-check of the backend used).
-#![allow(dead_code)]
-
-use std::sync::atomic::{AtomicBool, Ordering};
+//! Tracking objectives for the closed-loop tests (test-local fixtures): they drive the arm's tool point or
+//! its joints against a boundary.
 
 use nalgebra::Vector3;
-use nmr_control_optimizer::{BackendKind, ControlOptimizer, Error as OptError, Settings};
 use saw_controllers::geometry::set_linear_row;
 use saw_controllers::{
     Block, BlockSize, Context, Error, Fixture, JointStateId, KinematicsId, Reads, State,
@@ -111,78 +106,84 @@ impl Fixture for TrackJoints {
     }
 }
 
-/// Set when a cycle was solved by an interior-point method (the reference solve or the Clarabel backend),
-/// whose answers are accurate to ~1e-7 only; the native active-set solver is exact to rounding.
-static INTERIOR_POINT_USED: AtomicBool = AtomicBool::new(false);
+/// A tracking objective for tests: the origin of `kinematics` moves towards `target` at most `step` metres
+/// per cycle (rows k_s J_p x ~ clamp(target - p)), plus a small joint damping w k_s x ~ 0, and optionally an
+/// orientation hold (k_s J_w x ~ 0 with weight `hold`).
+pub struct Track {
+    pub kinematics: String,
+    pub id: Option<KinematicsId>,
+    pub target: Vector3<f64>,
+    pub step: f64,
+    pub damping: f64,
+    pub hold: f64,
+    /// Optional: rotate the tool axis `.0` (tool frame) towards the base direction `.1` by at most `.2`
+    /// radians per cycle (replaces the orientation hold).
+    pub tilt: Option<(Vector3<f64>, Vector3<f64>, f64)>,
+}
 
-/// `exact` when every solve so far was the native solver's, `interior` otherwise.
-pub fn tolerance(exact: f64, interior: f64) -> f64 {
-    if INTERIOR_POINT_USED.load(Ordering::Relaxed) {
-        interior
-    } else {
-        exact
+impl Track {
+    pub fn new(kinematics: &str, target: Vector3<f64>, step: f64) -> Self {
+        Track {
+            kinematics: kinematics.into(),
+            id: None,
+            target,
+            step,
+            damping: 2e-2,
+            hold: 0.0,
+            tilt: None,
+        }
     }
 }
 
-/// Fills the tableau from `fixtures` (one protocol cycle) and solves it. Returns z = [x; s].
-///
-/// The project's default (native active-set) backend is used. While it is still being written on its
-/// branch (it answers `Error::Protocol("... not built yet")`), the tableau is solved by [`reference_solve`]
-/// (the Clarabel crate called directly, with tight tolerances). The project's Clarabel backend is not used
-/// by default (set `REGIONS_A_BACKEND=clarabel` to use it): with its default settings it reported `IterationLimit` on the joint-limit slack loop (slack costs
-/// 1e-3 / 1e3) and agreed across the two modes only to ~1.5e-6 in dq.
-pub fn cycle(
-    opt: &mut ControlOptimizer,
-    fixtures: &mut [&mut dyn Fixture],
-    ctx: &Context<'_>,
-) -> Vec<f64> {
-    fill(opt, fixtures, ctx);
-    if std::env::var("REGIONS_A_BACKEND").as_deref() == Ok("clarabel") {
-        // Opt-in: run the loops through the project's Clarabel backend instead.
-        let settings = Settings {
-            backend: BackendKind::Clarabel,
-            ..Settings::default()
+impl Fixture for Track {
+    fn initialize(&mut self, state: &State) -> Result<(), Error> {
+        self.id = Some(state.kinematics_id(&self.kinematics)?);
+        Ok(())
+    }
+
+    fn reads(&self) -> Reads<'_> {
+        Reads {
+            kinematics: self.id.as_slice(),
+            ..Reads::NOTHING
+        }
+    }
+    fn size(&self, _state: &State) -> BlockSize {
+        BlockSize::objective(3 + 3 + 7)
+    }
+
+    fn update_data(&mut self, ctx: &Context<'_>, block: &mut Block<'_>) -> Result<(), Error> {
+        let kin = ctx.state.kinematics(self.id.unwrap());
+        let ks = ctx.increment_scale();
+        let mut err = self.target - kin.position();
+        if err.norm() > self.step {
+            err *= self.step / err.norm();
+        }
+        let (wa, rot) = match self.tilt {
+            Some((t, g, step)) => {
+                let z = kin.frame.rotation * t;
+                let c = z.cross(&g);
+                let angle = c.norm().atan2(z.dot(&g));
+                let r = if c.norm() > 1e-12 {
+                    c / c.norm() * angle.min(step)
+                } else {
+                    Vector3::zeros()
+                };
+                (1.0, r)
+            }
+            None => (self.hold, Vector3::zeros()),
         };
-        opt.solver_mut().set_settings(settings).unwrap();
-        INTERIOR_POINT_USED.store(true, Ordering::Relaxed);
-    }
-    match opt.solve() {
-        Ok(sol) => {
-            assert!(
-                sol.status.is_optimal(),
-                "status {:?} after {} iterations, x = {:?}",
-                sol.status,
-                sol.iterations,
-                sol.x
-            );
-            sol.x.iter().copied().collect()
+        let o = &mut block.objective;
+        for k in 0..3 {
+            for j in 0..7 {
+                o.x[(k, j)] = ks * kin.jacobian[(k, j)];
+                o.x[(3 + k, j)] = wa * ks * kin.jacobian[(3 + k, j)];
+            }
+            o.rhs[k] = err[k];
+            o.rhs[3 + k] = wa * rot[k];
         }
-        Err(OptError::Protocol(msg)) if msg.contains("not built") => {
-            INTERIOR_POINT_USED.store(true, Ordering::Relaxed);
-            reference_solve(opt)
+        for j in 0..7 {
+            o.x[(6 + j, j)] = self.damping * ks;
         }
-        Err(e) => panic!("solve failed: {e}"),
+        Ok(())
     }
-}
-
-/// One protocol cycle's filling pass.
-pub fn fill(opt: &mut ControlOptimizer, fixtures: &mut [&mut dyn Fixture], ctx: &Context<'_>) {
-    opt.reset_indices();
-    for f in fixtures.iter() {
-        opt.reserve_space(f.size(ctx.state));
-    }
-    opt.allocate();
-    opt.reset_indices();
-    for f in fixtures.iter_mut() {
-        let size = f.size(ctx.state);
-        let mut block = opt.block(size).unwrap();
-        f.update_data(ctx, &mut block).unwrap();
-    }
-}
-
-/// Solves the optimizer's current tableau with Clarabel directly (the shared reference of tests/common).
-pub fn reference_solve(opt: &mut ControlOptimizer) -> Vec<f64> {
-    let p = opt.to_problem().unwrap();
-    crate::common::reference_solve(&p)
-        .expect("the Clarabel reference solves every closed-loop cycle")
 }

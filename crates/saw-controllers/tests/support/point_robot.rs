@@ -2,7 +2,6 @@
 //! joints, q = p, J_p = I (the kinematics is exactly linear, so a fixture's predicted step is the real one
 //! and any crossing is the fixture's, not the arm's nonlinearity), a Follow target and optional joint
 //! velocity limits.
-#![allow(dead_code)]
 
 use nalgebra::{Isometry3, Vector3};
 use saw_controllers::fixtures::JointVelocityLimits;
