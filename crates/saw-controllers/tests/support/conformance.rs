@@ -95,7 +95,8 @@ pub const FLANGE_AND_SENSOR: &[Object] = &[
 /// The arm's joints only.
 pub const ARM: &[Object] = &[Object::Joints("arm")];
 
-/// The geometry the fixtures are placed by: the flange at [`Q_HOME`].
+/// The geometry the fixtures are placed by: the flange at the configuration of the check (so that every
+/// fixture keeps the same place relative to the flange at each configuration checked).
 pub struct Home {
     /// The flange's position.
     pub p: Vector3<f64>,
@@ -109,9 +110,9 @@ pub struct Home {
     pub target: Isometry3<f64>,
 }
 
-/// The home geometry.
-pub fn home() -> Home {
-    let (frame, _) = arm_kinematics(&Q_HOME);
+/// The geometry with the arm at `q`.
+pub fn home(q: &[f64]) -> Home {
+    let (frame, _) = arm_kinematics(q);
     let axis = frame.rotation * Vector3::z();
     let across = frame.rotation * Vector3::x();
     let p = frame.translation.vector;
@@ -134,7 +135,7 @@ pub fn state(q: &[f64]) -> State {
     let s = &mut arm.state;
     s.add_joint_state(JointState::new("table", 1)).unwrap();
     let mut target = Kinematics::new("target", "table", 1);
-    target.frame = home().target;
+    target.frame = home(&Q_HOME).target;
     target.jacobian[(0, 0)] = 1.0;
     s.add_kinematics(target).unwrap();
     let ft = s.add_sensor(SensorValue::new("ft", 6)).unwrap();
@@ -147,11 +148,15 @@ pub fn state(q: &[f64]) -> State {
 /// A second configuration near [`Q_HOME`] for the finite-difference checks.
 pub const Q_NEAR: [f64; 7] = [0.13, -0.37, 0.02, -1.96, 0.14, 1.62, 0.66];
 
+/// Which rows of a fixture's block are checked: `(row, rows)` -> checked.
+pub type RowSet = fn(usize, usize) -> bool;
+
 /// What a fixture's rows are the derivative of.
 #[derive(Debug, Clone, Copy)]
 pub enum Quantity {
-    /// Damper rows of a gap (region or limit) with gain k: a = -(1/k) db/dq, for A and E.
-    Gap { gain: f64, tol: f64 },
+    /// Damper rows of a gap (region or limit) with gain k: a = -(1/k) db/dq, for the rows of A and E in
+    /// the row set.
+    Gap { gain: f64, tol: f64, rows: RowSet },
     /// Guidance rows of an error with gain k: C = -(1/k) dd/dq.
     Error { gain: f64, tol: f64 },
     /// Rows whose right-hand side is no function of the configuration (a commanded velocity, a damping, a
@@ -161,7 +166,21 @@ pub enum Quantity {
 
 /// Damper rows of gain k, to rounding of the central differences.
 pub fn gap(gain: f64) -> Quantity {
-    Quantity::Gap { gain, tol: 1e-6 }
+    Quantity::Gap {
+        gain,
+        tol: 1e-6,
+        rows: |_, _| true,
+    }
+}
+
+/// Damper rows of gain k, of the rows in `rows` only (the others are not the derivative of their
+/// right-hand side: the faces of a polygon turned with the point every cycle, a bound on the step).
+pub fn gap_of_rows(gain: f64, rows: RowSet) -> Quantity {
+    Quantity::Gap {
+        gain,
+        tol: 1e-6,
+        rows,
+    }
 }
 
 /// Guidance rows of gain k, to rounding of the central differences.
@@ -189,8 +208,15 @@ pub fn assert_invalid<T>(fixture: &str, parameter: &str, result: Result<T, Error
 }
 
 /// The rows of a freshly built fixture at `q`.
-fn rows(build: &dyn Fn(&Home) -> Box<dyn Fixture>, q: &[f64], mode: Mode, dt: f64) -> Filled {
-    let mut f = build(&home());
+/// The rows at `q` of a fixture freshly built with the geometry at `placed`.
+fn rows(
+    build: &dyn Fn(&Home) -> Box<dyn Fixture>,
+    placed: &[f64],
+    q: &[f64],
+    mode: Mode,
+    dt: f64,
+) -> Filled {
+    let mut f = build(&home(placed));
     initialized_rows(f.as_mut(), &state(q), mode, dt)
 }
 
@@ -211,8 +237,8 @@ fn assert_rows(a: &[Vec<f64>], b: &[Vec<f64>], tol: f64, what: &str) {
 pub fn assert_modes_agree(name: &str, build: &dyn Fn(&Home) -> Box<dyn Fixture>) {
     for dt in [0.01, 0.001] {
         for q in [Q_HOME, Q_NEAR] {
-            let inc = rows(build, &q, Mode::JointIncrement, dt);
-            let vel = rows(build, &q, Mode::JointVelocity, dt);
+            let inc = rows(build, &q, &q, Mode::JointIncrement, dt);
+            let vel = rows(build, &q, &q, Mode::JointVelocity, dt);
             let scaled = |m: &[Vec<f64>]| -> Vec<Vec<f64>> {
                 m.iter()
                     .map(|r| r.iter().map(|v| v * dt).collect())
@@ -243,13 +269,13 @@ pub fn assert_rows_match_finite_differences(
     build: &dyn Fn(&Home) -> Box<dyn Fixture>,
     quantity: Quantity,
 ) {
-    let (gain, tol, objective) = match quantity {
-        Quantity::Gap { gain, tol } => (gain, tol, false),
-        Quantity::Error { gain, tol } => (gain, tol, true),
+    let (gain, tol, objective, selected): (f64, f64, bool, RowSet) = match quantity {
+        Quantity::Gap { gain, tol, rows } => (gain, tol, false, rows),
+        Quantity::Error { gain, tol } => (gain, tol, true, |_, _| true),
         Quantity::None(why) => {
             // Nothing to differentiate: the right-hand side must indeed not depend on q.
-            let a = rows(build, &Q_HOME, Mode::JointIncrement, 0.01);
-            let b = rows(build, &Q_NEAR, Mode::JointIncrement, 0.01);
+            let a = rows(build, &Q_HOME, &Q_HOME, Mode::JointIncrement, 0.01);
+            let b = rows(build, &Q_HOME, &Q_NEAR, Mode::JointIncrement, 0.01);
             for (x, y) in [(&a.b, &b.b), (&a.f, &b.f), (&a.d, &b.d)] {
                 assert_eq!(x, y, "{name}: its right-hand side moves with q, yet: {why}");
             }
@@ -259,17 +285,22 @@ pub fn assert_rows_match_finite_differences(
     let (dt, h) = (0.01, 1e-6);
     let mut largest: f64 = 0.0;
     for q in [Q_HOME, Q_NEAR] {
-        let at = rows(build, &q, Mode::JointIncrement, dt);
+        let at = rows(build, &q, &q, Mode::JointIncrement, dt);
         assert!(
             at.slack_costs.is_empty(),
             "{name}: a slack in the conformance scene (inside the margin band?)"
         );
-        let (coefficients, rhs): (Vec<Vec<f64>>, fn(&Filled) -> Vec<f64>) = if objective {
-            (at.c.clone(), |f| f.d.clone())
-        } else {
-            (at.a.iter().chain(&at.e).cloned().collect(), |f| {
+        let rhs = |f: &Filled| -> Vec<f64> {
+            if objective {
+                f.d.clone()
+            } else {
                 f.b.iter().chain(&f.f).copied().collect()
-            })
+            }
+        };
+        let coefficients: Vec<Vec<f64>> = if objective {
+            at.c.clone()
+        } else {
+            at.a.iter().chain(&at.e).cloned().collect()
         };
         assert!(!coefficients.is_empty(), "{name}: no rows");
         let mut fd = vec![vec![0.0; 7]; coefficients.len()];
@@ -278,8 +309,8 @@ pub fn assert_rows_match_finite_differences(
             qp[j] += h;
             qm[j] -= h;
             let (rp, rm) = (
-                rhs(&rows(build, &qp, Mode::JointIncrement, dt)),
-                rhs(&rows(build, &qm, Mode::JointIncrement, dt)),
+                rhs(&rows(build, &q, &qp, Mode::JointIncrement, dt)),
+                rhs(&rows(build, &q, &qm, Mode::JointIncrement, dt)),
             );
             assert_eq!(
                 rp.len(),
@@ -293,15 +324,21 @@ pub fn assert_rows_match_finite_differences(
             );
             for i in 0..fd.len() {
                 fd[i][j] = -(rp[i] - rm[i]) / (2.0 * h) / gain;
-                largest = largest.max(fd[i][j].abs());
             }
         }
-        assert_rows(
-            &coefficients,
-            &fd,
-            tol,
-            &format!("{name} at {q:?}: rows vs -(1/k) d(rhs)/dq"),
-        );
+        let n = coefficients.len();
+        let keep = |m: Vec<Vec<f64>>| -> Vec<Vec<f64>> {
+            m.into_iter()
+                .enumerate()
+                .filter(|&(i, _)| selected(i, n))
+                .map(|(_, r)| r)
+                .collect()
+        };
+        let (coefficients, fd) = (keep(coefficients), keep(fd));
+        assert!(!coefficients.is_empty(), "{name}: no row selected");
+        largest = fd.iter().flatten().fold(largest, |m, v| m.max(v.abs()));
+        let what = format!("{name} at {q:?}: rows vs -(1/k) d(rhs)/dq");
+        assert_rows(&coefficients, &fd, tol, &what);
     }
     assert!(largest > 1e-3, "{name}: the quantity does not vary with q");
 }
@@ -334,7 +371,7 @@ pub fn assert_reads_declared(
     build: &dyn Fn(&Home) -> Box<dyn Fixture>,
     reads: &[Object],
 ) {
-    let h = home();
+    let h = home(&Q_HOME);
     assert_eq!(
         outcome(name, build(&h), None),
         Ok(()),
