@@ -31,6 +31,11 @@ pub enum Error {
     /// No fixture of that name in the controller.
     #[error("unknown fixture {0:?}")]
     UnknownFixture(String),
+    /// The fixture asked for its clearance and force ([`Controller::contact`](crate::Controller::contact))
+    /// is not a region or limit fixture (its [`Fixture::region`](crate::Fixture::region) is `None`); its
+    /// name.
+    #[error("fixture {0:?} is not a region or limit fixture: it has no clearance or contact force")]
+    NotARegion(Arc<str>),
     /// A fixture's parameter is out of range (a zero axis, a negative radius, ...).
     #[error("invalid parameter {parameter} of {fixture}: {why}")]
     InvalidParameter {

@@ -24,8 +24,8 @@ pub mod guide {
 mod error;
 
 pub use controller::{
-    BLOCKED_RECOVERY_TOLERANCE, BlockedRecovery, Command, Conflict, Controller, CycleStatus,
-    LocalConstraint, Placement, Report,
+    BLOCKED_RECOVERY_TOLERANCE, BlockedRecovery, Command, Conflict, Contact, Controller,
+    CycleStatus, LocalConstraint, Placement, Report, Wrench,
 };
 pub use error::Error;
 pub use state::{

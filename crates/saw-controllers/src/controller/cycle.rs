@@ -9,6 +9,7 @@ use std::time::Instant;
 use nmr_control_optimizer::{Constraint, ControlOptimizer};
 
 use super::checks::{check_block, check_reads};
+use super::force::Multipliers;
 use super::limits::{SizeLimits, SizeSum};
 use super::{
     BLOCKED_RECOVERY_TOLERANCE, BlockedRecovery, Command, Conflict, CycleStatus, Entry,
@@ -40,6 +41,7 @@ pub(super) struct Cycle<'a> {
     pub(super) layout: &'a mut u64,
     pub(super) dirty: &'a mut bool,
     pub(super) limits: SizeLimits,
+    pub(super) multipliers: &'a mut Multipliers,
 }
 
 impl Cycle<'_> {
@@ -214,6 +216,7 @@ impl Cycle<'_> {
         command.slacks.clear();
         command.slacks.extend((n..z.nrows()).map(|i| z[i]));
         command.objective = solution.objective;
+        self.multipliers.record(solution);
         self.find_blocked_recoveries()?;
         if self.command.report.blocked.len() >= 2 {
             let again = Instant::now();

@@ -3,6 +3,7 @@
 mod checks;
 mod command;
 mod cycle;
+mod force;
 mod limits;
 mod report;
 
@@ -13,6 +14,7 @@ use std::time::{Duration, Instant};
 use nmr_control_optimizer::{BlockSize, ControlOptimizer, Problem, Settings};
 
 pub use command::{Command, CycleStatus};
+pub use force::{Contact, WRENCH_RANK_CUTOFF, Wrench};
 pub use limits::SizeLimits;
 pub use report::{
     BLOCKED_RECOVERY_TOLERANCE, BlockedRecovery, Conflict, LocalConstraint, Placement, Report,
@@ -153,6 +155,8 @@ pub struct Controller {
     /// The set of fixtures or their activity changed since the last counting pass.
     dirty: bool,
     limits: SizeLimits,
+    /// The multipliers of the last cycle's solve, for [`contact`](Self::contact).
+    multipliers: force::Multipliers,
 }
 
 impl std::fmt::Debug for Controller {
@@ -206,6 +210,7 @@ impl Controller {
             layout,
             dirty: true,
             limits: SizeLimits::DEFAULT,
+            multipliers: force::Multipliers::default(),
         }
     }
 
@@ -417,7 +422,9 @@ impl Controller {
             layout,
             dirty,
             limits,
+            multipliers,
         } = self;
+        multipliers.clear();
         command.dt = dt;
         command.mode = *mode;
         command.report.clear();
@@ -440,6 +447,7 @@ impl Controller {
                 layout: &mut *layout,
                 dirty: &mut *dirty,
                 limits: *limits,
+                multipliers: &mut *multipliers,
             };
             let filled = cycle.fill();
             cycle.command.fill_time = fill_start.elapsed();

@@ -3,7 +3,7 @@
 
 use nmr_control_optimizer::{Block, BlockSize};
 
-use crate::{Error, JointStateId, KinematicsId, SensorId, State};
+use crate::{Error, JointStateId, KinematicsId, Region, SensorId, State};
 
 /// What x means: the units of the command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -72,6 +72,14 @@ pub trait Fixture: Send {
         let _ = size;
         None
     }
+
+    /// The fixture as a [`Region`] (its clearance), for a region or limit fixture; `None` (the default)
+    /// for the others. A region fixture answers `Some(self)`. Through it the controller's
+    /// [`contact`](crate::Controller::contact) query gives every region fixture's clearance together with
+    /// the force its rows exerted in the last cycle.
+    fn region(&self) -> Option<&dyn Region> {
+        None
+    }
 }
 
 /// The state objects a fixture reads, as ids into the [`State`] (see [`Fixture::reads`]).
@@ -115,5 +123,9 @@ impl<F: Fixture + ?Sized> Fixture for Box<F> {
 
     fn recovery_slack(&self, size: BlockSize) -> Option<usize> {
         (**self).recovery_slack(size)
+    }
+
+    fn region(&self) -> Option<&dyn Region> {
+        (**self).region()
     }
 }

@@ -17,6 +17,10 @@
 /// The value is stored while the fixture fills its block (no allocation, no extra geometry): reading it
 /// costs nothing and never fails. Each fixture's own geometry helpers (`distance`, `depth`, `angle`, ...)
 /// compute the same quantities for any point.
+///
+/// A fixture that implements `Region` answers [`Fixture::region`](crate::Fixture::region) with
+/// `Some(self)`; through it the controller's [`contact`](crate::Controller::contact) query gives the
+/// clearance together with the force the fixture's rows exerted in the last cycle.
 pub trait Region {
     /// The signed distance to the boundary in the last cycle (see the trait's convention).
     fn clearance(&self) -> Option<f64>;
