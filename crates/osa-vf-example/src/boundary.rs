@@ -3,8 +3,7 @@
 //! it came and prove it never crossed.
 
 use nalgebra::{Isometry3, Vector3};
-use saw_controllers::fixtures::{Cylinder, JointLimits, MeshForbiddenRegion, Plane, Rcm};
-use saw_controllers::{Controller, Fixture, Region};
+use saw_controllers::{Controller, Mode};
 
 use crate::robot::Robot;
 use crate::scenario::{ConstraintKind, Scenario};
@@ -189,22 +188,43 @@ impl Boundary {
         })
     }
 
-    /// The clearance the boundary's fixture in `controller` reported for its last cycle (the one query
-    /// of [`Region`]: the same signed distance, computed by the fixture from the state it read), or `None`
-    /// for a fixture without it (joint velocity limits) or before the first cycle. [`distance`](Self::distance)
-    /// stays the run's independent measurement.
+    /// The clearance the boundary's fixture in `controller` reported for its last cycle (its
+    /// [`Region`](saw_controllers::Region) clearance through [`Controller::contact`]: the same signed
+    /// distance, computed by the fixture from the state it read), or `None` for a fixture without it
+    /// (joint velocity limits) or before the first cycle. [`distance`](Self::distance) stays the run's
+    /// independent measurement.
     pub fn fixture_clearance(&self, controller: &Controller) -> Option<f64> {
-        fn query<F: Fixture + Region + 'static>(c: &Controller, name: &str) -> Option<Option<f64>> {
-            c.get::<F>(name).map(Region::clearance)
+        controller.contact(&self.name).ok()?.clearance
+    }
+
+    /// The size of the force the boundary's fixture exerted in the last cycle ([`Controller::contact`]),
+    /// in [`force_unit`](Self::force_unit): for a Cartesian region or the trocar the norm of its force on
+    /// the tool point, for joint limits the norm of its joint-space force; divided by the mode's
+    /// increment scale (1, or dt in velocity mode, where the rows carry dt) so that the same contact gives
+    /// the same number in both modes: the multiplier per metre (or radian) of the motion it holds back,
+    /// e.g. against a Follow of weight w, 2 w^2 times the tracking shortfall across the boundary. Zero
+    /// when nothing presses or after a safe stop; `None` for a boundary without a region fixture (joint
+    /// velocity limits).
+    pub fn fixture_force(&self, controller: &Controller, dt: f64) -> Option<f64> {
+        let contact = controller.contact(&self.name).ok()?;
+        let scale = match controller.mode() {
+            Mode::JointIncrement => 1.0,
+            Mode::JointVelocity => dt,
+        };
+        let size = contact
+            .wrench
+            .map_or(contact.joint_force_norm, |w| w.force.norm());
+        Some(size / scale)
+    }
+
+    /// The unit of [`fixture_force`](Self::fixture_force): objective units per metre of the tool point's
+    /// motion ("obj/m"), per radian for joint limits ("obj/rad"); `None` without a region fixture.
+    pub fn force_unit(&self) -> Option<&'static str> {
+        match self.shape {
+            Shape::JointLimits { .. } => Some("obj/rad"),
+            Shape::JointVelocity { .. } => None,
+            _ => Some("obj/m"),
         }
-        let n = self.name.as_str();
-        let c = controller;
-        query::<Plane>(c, n)
-            .or_else(|| query::<Cylinder>(c, n))
-            .or_else(|| query::<MeshForbiddenRegion>(c, n))
-            .or_else(|| query::<Rcm>(c, n))
-            .or_else(|| query::<JointLimits>(c, n))
-            .flatten()
     }
 
     /// The signed distance of the robot to this boundary: `tool` is the tool frame, q and qdot the joints'.

@@ -33,6 +33,8 @@ pub struct Summary {
     pub worst_boundary: Option<String>,
     /// Each boundary's smallest distance over the run.
     pub min_distances: Vec<Closest>,
+    /// The largest force each region fixture among the boundaries exerted over the run.
+    pub peak_forces: Vec<PeakForce>,
     /// Time per cycle in Controller::step (us): median.
     pub step_us_p50: f64,
     /// 99th percentile.
@@ -73,6 +75,20 @@ pub struct Closest {
     /// The smallest signed distance (negative: crossed), in `unit`.
     pub distance: f64,
     /// "m", "rad" or "rad/s".
+    pub unit: &'static str,
+}
+
+/// The largest force a boundary's region fixture exerted over a run ([`Boundary::fixture_force`]).
+///
+/// [`Boundary::fixture_force`]: crate::boundary::Boundary::fixture_force
+#[derive(Debug, Clone, Serialize)]
+pub struct PeakForce {
+    /// The boundary (its fixture's name).
+    pub boundary: String,
+    /// The largest force, in `unit` (0: the fixture never pressed).
+    pub force: f64,
+    /// "obj/m" (objective units per metre of the tool point's motion) or "obj/rad" (per radian, joint
+    /// limits).
     pub unit: &'static str,
 }
 
@@ -133,6 +149,16 @@ impl Summary {
                     boundary: r.boundaries[b].clone(),
                     distance: r.min_distance(b),
                     unit: r.boundary_shapes.get(b).map_or("m", |s| s.unit()),
+                })
+                .collect(),
+            peak_forces: (0..r.boundaries.len())
+                .filter_map(|b| {
+                    let unit = r.boundary_shapes.get(b)?.force_unit()?;
+                    Some(PeakForce {
+                        boundary: r.boundaries[b].clone(),
+                        force: r.peak_force(b)?,
+                        unit,
+                    })
                 })
                 .collect(),
             step_us_p50: percentile(&times, 0.5),
@@ -295,6 +321,21 @@ pub fn table(summaries: &[Summary]) -> String {
         if !d.is_empty() {
             let _ = writeln!(s, "  {}: closest approach: {}", m.name, d.join(", "));
         }
+        let f: Vec<String> = m
+            .peak_forces
+            .iter()
+            .map(|p| {
+                let force = if p.force == 0.0 {
+                    "0".to_string()
+                } else {
+                    format!("{:.3e}", p.force)
+                };
+                format!("{} {force} {}", p.boundary, p.unit)
+            })
+            .collect();
+        if !f.is_empty() {
+            let _ = writeln!(s, "  {}: peak force: {}", m.name, f.join(", "));
+        }
         if let Some(f) = &m.first_failure {
             let _ = writeln!(s, "  {}: failure report: {f}", m.name);
         }
@@ -337,7 +378,8 @@ fn snake_case(name: &str) -> String {
 }
 
 /// The CSV log's header: snake_case names, each with its unit (`_m`, `_s`, `_us`, `_n`, `_rad`,
-/// `_rad_per_s`).
+/// `_rad_per_s`; a region fixture's force `force_NAME_obj_per_m` or `_obj_per_rad`, see
+/// [`Boundary::fixture_force`](crate::boundary::Boundary::fixture_force)).
 pub fn csv_header(r: &RunResult) -> String {
     let goal = r.goal.unwrap_or("target");
     let mut s = String::from(
@@ -353,6 +395,11 @@ pub fn csv_header(r: &RunResult) -> String {
             u => u,
         };
         let _ = write!(s, ",dist_{}_{unit}", snake_case(b));
+    }
+    for (k, b) in r.boundaries.iter().enumerate() {
+        if let Some(unit) = r.boundary_shapes.get(k).and_then(|b| b.force_unit()) {
+            let _ = write!(s, ",force_{}_{}", snake_case(b), unit.replace('/', "_per_"));
+        }
     }
     s
 }
@@ -385,6 +432,15 @@ pub fn write_csv(r: &RunResult, dir: &Path) -> Result<PathBuf, Error> {
         }
         for b in 0..r.boundaries.len() {
             let _ = write!(s, ",{:.6e}", r.distance(k, b));
+        }
+        for b in 0..r.boundaries.len() {
+            if r.boundary_shapes
+                .get(b)
+                .and_then(|b| b.force_unit())
+                .is_some()
+            {
+                let _ = write!(s, ",{:.6e}", r.force(k, b));
+            }
         }
         s.push('\n');
     }
@@ -434,9 +490,13 @@ mod tests {
             "dist_tube_m",
             "dist_joint_limits_rad",
             "dist_joint_velocity_limits_rad_per_s",
+            "force_table_obj_per_m",
+            "force_tube_obj_per_m",
+            "force_joint_limits_obj_per_rad",
         ] {
             assert!(header.split(',').any(|c| c == column), "{column}: {header}");
         }
+        assert!(!header.contains("force_joint_velocity_limits"), "{header}");
         let hand = csv_header(&short_run("cooperative", 2));
         assert!(hand.contains(",hand_x_m,"), "{hand}");
     }

@@ -93,6 +93,10 @@ pub struct RunResult {
     pub goal: Option<&'static str>,
     /// Per cycle, per boundary: the signed distance (positive: allowed), row-major (cycles x boundaries).
     pub distances: Vec<f64>,
+    /// Per cycle, per boundary: the size of the force its fixture exerted in that cycle
+    /// ([`Boundary::fixture_force`], in [`Boundary::force_unit`]); NaN for a boundary without a region
+    /// fixture. Row-major (cycles x boundaries), as `distances`.
+    pub forces: Vec<f64>,
     /// Per cycle.
     pub records: Vec<CycleRecord>,
     /// The first failed cycles (at most 5 kept) and the number of failed cycles.
@@ -130,6 +134,19 @@ impl RunResult {
             }
         }
         worst
+    }
+
+    /// The force of boundary `b`'s fixture at cycle `k` (NaN without a region fixture).
+    pub fn force(&self, k: usize, b: usize) -> f64 {
+        self.forces[k * self.boundaries.len() + b]
+    }
+
+    /// The largest force of boundary `b`'s fixture over the run, or `None` without a region fixture.
+    pub fn peak_force(&self, b: usize) -> Option<f64> {
+        (0..self.records.len())
+            .map(|k| self.force(k, b))
+            .filter(|f| !f.is_nan())
+            .reduce(f64::max)
     }
 
     /// The smallest distance to boundary `b` over the run.
@@ -515,6 +532,7 @@ pub fn run_scenario_with_progress(
             None
         },
         distances: Vec::with_capacity(cycles * nb),
+        forces: Vec::with_capacity(cycles * nb),
         records: Vec::with_capacity(cycles),
         failures: Vec::new(),
         failed_cycles: 0,
@@ -551,6 +569,10 @@ pub fn run_scenario_with_progress(
         };
         // Fill and solve.
         let step_time = sim.step();
+        for b in &boundaries {
+            let force = b.fixture_force(sim.controller(), dt);
+            result.forces.push(force.unwrap_or(f64::NAN));
+        }
         let command = sim.controller().command();
         let status = status_label(command.outcome());
         if command.outcome().is_ok() && !command.report().blocked_recoveries().is_empty() {
