@@ -11,7 +11,8 @@ use common::{ArmState, Q_HOME};
 use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
 use point_robot::point_state;
 use saw_controllers::fixtures::{
-    CartesianRows, Cylinder, Damping, Follow, JointLimits, JointPosition, Plane, Sphere,
+    CartesianLimits, CartesianRows, Cone, Cylinder, Damping, Follow, JointLimits, JointPosition,
+    JointVelocityLimits, MeshForbiddenRegion, Plane, Polytope, Rcm, Sphere,
 };
 use saw_controllers::{
     ConstantFixture, Contact, Controller, Error, Mode, State, VfData, VfDataPiece,
@@ -423,4 +424,103 @@ fn steady_queries_allocate_nothing() {
         c.step(0.01);
     });
     assert_eq!(allocations, 0);
+}
+
+#[test]
+fn every_region_fixture_answers_and_the_rest_do_not() {
+    let arm = ArmState::new(&Q_HOME);
+    let p = flange(&arm.state);
+    let axis = arm.state.kinematics(arm.flange).frame.rotation * Vector3::z();
+    let mut c = Controller::new(7, Mode::JointIncrement, arm.state);
+    let z = Vector3::z();
+    let target = p + Vector3::new(0.01, 0.01, -0.02);
+    c.add(
+        "follow",
+        Follow::to_pose(
+            "flange",
+            Isometry3::translation(target.x, target.y, target.z),
+            CartesianRows::Linear,
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    c.add("damping", Damping::new(7, 0.01).unwrap()).unwrap();
+    let regions: Vec<(&str, Box<dyn saw_controllers::Fixture>)> = vec![
+        (
+            "cartesian limits",
+            Box::new(
+                CartesianLimits::new("flange")
+                    .with_position_box(p - Vector3::repeat(0.5), p + Vector3::new(2e-5, 0.5, 0.5))
+                    .unwrap(),
+            ),
+        ),
+        ("cone", Box::new(Cone::new("flange", z, axis, 1.0).unwrap())),
+        (
+            "cylinder",
+            Box::new(Cylinder::inside("flange", p, z, 0.1, 8).unwrap()),
+        ),
+        (
+            "joint limits",
+            Box::new(JointLimits::new("arm", &[-2.9; 7], &[2.9; 7]).unwrap()),
+        ),
+        (
+            "mesh",
+            Box::new(
+                MeshForbiddenRegion::cuboid(
+                    "flange",
+                    p + Vector3::new(0.0, 0.1 + 4e-5, 0.0),
+                    Vector3::repeat(0.1),
+                    0.2,
+                )
+                .unwrap(),
+            ),
+        ),
+        (
+            "plane",
+            Box::new(Plane::new("flange", z, p - 3e-5 * z).unwrap()),
+        ),
+        (
+            "polytope",
+            Box::new(
+                Polytope::aabb("flange", p - Vector3::repeat(0.5), p + Vector3::repeat(0.5))
+                    .unwrap(),
+            ),
+        ),
+        (
+            "rcm",
+            Box::new(Rcm::new("flange", z, p + 0.1 * axis, 8, 0.01).unwrap()),
+        ),
+        (
+            "sphere",
+            Box::new(Sphere::inside("flange", p, 0.5).unwrap()),
+        ),
+    ];
+    let names: Vec<&str> = regions.iter().map(|(n, _)| *n).collect();
+    for (name, fixture) in regions {
+        assert!(
+            saw_controllers::Fixture::region(&fixture).is_some(),
+            "{name}"
+        );
+        c.add(name, fixture).unwrap();
+    }
+    assert!(c.step(0.01).outcome().is_ok());
+    let mut active = 0;
+    for name in &names {
+        let contact = c.contact(name).unwrap();
+        assert!(contact.solved, "{name}");
+        assert!(contact.clearance.is_some(), "{name}");
+        active += contact.active_rows;
+    }
+    assert!(active >= 3, "{active} active rows");
+    let (gap, size) = stationarity(&c, &names);
+    assert!(
+        size > 1e-6 && gap <= 1e-9 * size,
+        "KKT gap {gap:e} of {size:e}"
+    );
+    // The others are no regions.
+    c.add("speed", JointVelocityLimits::new("arm", &[1.0; 7]).unwrap())
+        .unwrap();
+    for name in ["follow", "damping", "speed"] {
+        assert!(matches!(c.contact(name), Err(Error::NotARegion(n)) if &*n == name));
+    }
 }
