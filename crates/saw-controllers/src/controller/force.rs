@@ -279,7 +279,7 @@ fn pseudo_solve(jjt: Matrix6<f64>, rhs: &Vector6<f64>) -> Option<Vector6<f64>> {
     let eigen = SymmetricEigen::try_new(jjt, f64::EPSILON, 1000)?;
     let largest = eigen.eigenvalues.max();
     let mut w = Vector6::zeros();
-    if !(largest > 0.0) {
+    if !largest.is_finite() || largest <= 0.0 {
         return Some(w);
     }
     let cutoff = WRENCH_RANK_CUTOFF * WRENCH_RANK_CUTOFF * largest;
