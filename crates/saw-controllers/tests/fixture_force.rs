@@ -524,3 +524,39 @@ fn every_region_fixture_answers_and_the_rest_do_not() {
         assert!(matches!(c.contact(name), Err(Error::NotARegion(n)) if &*n == name));
     }
 }
+
+#[test]
+fn a_trocar_pushes_across_the_shaft_with_the_moment_of_its_lever() {
+    // The remote centre 0.1 m down the shaft, 10 um inside its tolerance; the Follow pulls the flange
+    // away from it across the shaft. The rows are those of the shaft point c nearest the centre: the
+    // wrench on the flange's origin is that force moved there (torque (c - p) x force).
+    let arm = ArmState::new(&Q_HOME);
+    let frame = arm.state.kinematics(arm.flange).frame;
+    let (p, s) = (frame.translation.vector, frame.rotation * Vector3::z());
+    let e1 = s.cross(&Vector3::x()).normalize();
+    let tolerance = 0.002;
+    let centre = p + 0.1 * s + (tolerance - 1e-5) * e1;
+    let mut c = pressed_panda(Mode::JointIncrement, s, 1.0, -0.05 * e1, 1.0);
+    c.remove("plane").unwrap();
+    c.add(
+        "trocar",
+        Rcm::new("flange", Vector3::z(), centre, 8, tolerance).unwrap(),
+    )
+    .unwrap();
+    assert!(c.step(0.01).outcome().is_ok());
+    let contact = c.contact("trocar").unwrap();
+    assert!(contact.active_rows >= 1, "{contact:?}");
+    let w = contact.wrench.unwrap();
+    let size = w.force.norm();
+    assert!(size > 0.0);
+    assert!(w.force.dot(&s).abs() <= 1e-9 * size, "across the shaft");
+    assert!(w.force.dot(&e1) > 0.0, "toward the centre's side");
+    let lever = (centre - p).dot(&s) * s;
+    assert!(
+        (w.torque - lever.cross(&w.force)).norm() <= 1e-9 * size,
+        "torque {:?} vs {:?}",
+        w.torque,
+        lever.cross(&w.force)
+    );
+    assert!(w.residual <= 1e-9 * contact.joint_force_norm);
+}
