@@ -110,6 +110,10 @@ struct Entry {
 /// [`JointState::velocities`](crate::JointState::velocities), for fixtures that limit how the command
 /// changes (acceleration limits).
 ///
+/// Forces: after a cycle, [`contact`](Self::contact) gives any region or limit fixture's clearance and
+/// the force its rows exerted (the multipliers of its rows, as a joint-space force and a wrench on its
+/// point; see [`Contact`]), without allocating: for reports, tests and haptic feedback.
+///
 /// Changes (add, replace, activate, deactivate, remove) take effect on the next [`step`](Self::step).
 /// A steady cycle does not allocate, and neither does a cycle whose sizes were seen before.
 ///
