@@ -99,6 +99,18 @@ pub enum Error {
         #[source]
         source: Box<Error>,
     },
+    /// A fixture wrapped in [`Attached`](crate::fixtures::kit::Attached) (geometry on a moving frame)
+    /// failed to initialise: the inner fixture's type, the frame's name and what went wrong.
+    #[error("{inner} attached to frame {frame:?}: {source}")]
+    Attached {
+        /// The inner fixture's type ("Sphere", "Cylinder", ...).
+        inner: &'static str,
+        /// The frame's kinematics name.
+        frame: String,
+        /// What went wrong.
+        #[source]
+        source: Box<Error>,
+    },
     /// A fixture was used before `initialize` resolved its names.
     #[error("fixture not initialised: call initialize first")]
     NotInitialized,
@@ -122,7 +134,7 @@ impl Error {
     /// fixture's name): `matches!(e.innermost(), Error::UnknownKinematics(_))`.
     pub fn innermost(&self) -> &Error {
         match self {
-            Error::Fixture { source, .. } => source.innermost(),
+            Error::Fixture { source, .. } | Error::Attached { source, .. } => source.innermost(),
             other => other,
         }
     }
