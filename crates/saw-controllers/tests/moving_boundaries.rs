@@ -89,6 +89,18 @@ impl Rig {
         max_frame_speed: Option<(f64, f64)>,
         twist: bool,
     ) -> Self {
+        let mut attached = Attached::new((case.make)(), "anatomy");
+        if twist {
+            attached = attached.with_frame_velocity(FrameVelocity::Twist);
+        }
+        if let Some((v, w)) = max_frame_speed {
+            attached = attached.with_max_frame_speed(v, w).unwrap();
+        }
+        Self::with_region(case, dt, mode, Box::new(attached))
+    }
+
+    /// The rig with `region` as the fixture "region" (not wrapped).
+    fn with_region(case: &Case, dt: f64, mode: Mode, region: Box<dyn Fixture>) -> Self {
         let mut s = State::new();
         s.add_joint_state(JointState::new("body", 6)).unwrap();
         let mut k = Kinematics::new("tool", "body", 6);
@@ -106,14 +118,7 @@ impl Rig {
             .unwrap();
         c.add("target", follow).unwrap();
         c.add("damping", Damping::new(6, 0.01).unwrap()).unwrap();
-        let mut attached = Attached::new((case.make)(), "anatomy");
-        if twist {
-            attached = attached.with_frame_velocity(FrameVelocity::Twist);
-        }
-        if let Some((v, w)) = max_frame_speed {
-            attached = attached.with_max_frame_speed(v, w).unwrap();
-        }
-        c.add("region", attached).unwrap();
+        c.add("region", region).unwrap();
         c.add(
             "speed",
             JointVelocityLimits::new("body", &[V_MAX; 6]).unwrap(),
@@ -747,4 +752,42 @@ fn reads_and_errors_name_the_frame_and_the_inner_fixture() {
         .with_max_frame_speed(-1.0, 0.0)
         .is_err()
     );
+}
+
+/// Plane::attached predicts its frame with the kit's FramePrediction (a constant twist) and keeps its own
+/// rule on top (the predicted advance added to the damper, clamped to its max frame speed): a plane on a
+/// frame rotating about an off-centre axis, its point 0.3 m from the tool, is held to rounding at 1 ms and
+/// 20 ms in both modes. (Its earlier extrapolation, n' = 2 n - n_prev, p0' = 2 p0 - p0_prev, held this
+/// case as well: this is the regression test of the move, not of a defect.)
+#[test]
+fn an_attached_plane_on_a_rotating_frame_is_not_crossed() {
+    let case = cases().into_iter().find(|c| c.name == "plane").unwrap();
+    let motion = case.motions[1];
+    for dt in DTS {
+        for mode in MODES {
+            let plane = Plane::attached(
+                "tool",
+                "anatomy",
+                -Vector3::x(),
+                Vector3::new(0.0, 0.3, 0.0),
+            )
+            .unwrap()
+            .with_recovery_rate(RATE)
+            .unwrap();
+            let mut rig = Rig::with_region(&case, dt, mode, Box::new(plane));
+            let mut worst = f64::INFINITY;
+            for k in 0..(DURATION / dt).round() as usize {
+                rig.step(&format!("attached plane dt {dt} {mode:?} cycle {k}"));
+                let frame = motion.frame_at((k + 1) as f64 * dt);
+                rig.set_frame(frame);
+                if k > 0 {
+                    worst = worst.min((case.clearance)(&(frame.inverse() * rig.tool)));
+                }
+            }
+            assert!(
+                worst >= -1e-9,
+                "dt {dt} {mode:?}: {worst:.3e} under the plane"
+            );
+        }
+    }
 }
