@@ -59,6 +59,9 @@ impl Motion {
     }
 }
 
+/// The clearance of a tool pose in frame coordinates (positive allowed).
+type Clearance = Box<dyn Fn(&Isometry3<f64>) -> f64>;
+
 /// One fixture's scenario: the inner fixture (geometry in frame coordinates, which equal the base's at
 /// t = 0), the tool's start, the target the tool is pushed to, the two motions, the clearance of a tool
 /// pose in frame coordinates (positive allowed, metres or radians) and the fixed boundary's tolerance.
@@ -69,7 +72,7 @@ struct Case {
     target: Isometry3<f64>,
     rows: CartesianRows,
     motions: [Motion; 2],
-    clearance: Box<dyn Fn(&Isometry3<f64>) -> f64>,
+    clearance: Clearance,
     tolerance: fn(f64) -> f64,
 }
 
