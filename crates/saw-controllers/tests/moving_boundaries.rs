@@ -719,7 +719,8 @@ fn reads_and_errors_name_the_frame_and_the_inner_fixture() {
     let rig = Rig::new(&case, 0.001, Mode::JointIncrement, None, false);
     let tool = rig.c.state().kinematics_id("tool").unwrap();
     let anatomy = rig.c.state().kinematics_id("anatomy").unwrap();
-    let attached = rig.c.get::<Attached<Box<dyn Fixture>>>("region").unwrap();
+    // The rig adds the wrapper boxed: its reads through the box are the wrapper's.
+    let attached = rig.c.get::<Box<dyn Fixture>>("region").unwrap();
     let reads = attached.reads().kinematics;
     assert!(
         reads.contains(&tool) && reads.contains(&anatomy),
