@@ -4,12 +4,12 @@
 //! presses the point into it, in both modes; zero when nothing is active; joint limits on their joints
 //! only; errors naming the fixture; no allocation.
 
-mod common;
-mod point_robot;
+mod support;
 
-use common::{ArmState, Q_HOME};
+use support::arm::{ArmState, Q_HOME};
+use support::counting;
 use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
-use point_robot::point_state;
+use support::point_robot::point_state;
 use saw_controllers::fixtures::{
     CartesianLimits, CartesianRows, Cone, Cylinder, Damping, Follow, JointLimits, JointPosition,
     JointVelocityLimits, MeshForbiddenRegion, Plane, Polytope, Rcm, Sphere,
@@ -17,9 +17,6 @@ use saw_controllers::fixtures::{
 use saw_controllers::{
     ConstantFixture, Contact, Controller, Error, Mode, State, VfData, VfDataPiece,
 };
-
-#[path = "support/counting.rs"]
-mod counting;
 
 #[global_allocator]
 static GLOBAL: counting::Counting = counting::Counting;

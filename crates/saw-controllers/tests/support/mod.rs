@@ -9,6 +9,7 @@
 //! - [`finite_differences`]: central differences, the independent check of every row;
 //! - [`rng`]: the deterministic pseudo-random sequences of the tests;
 //! - [`mesh_shapes`]: triangle meshes for the mesh fixture;
+//! - [`moving_frames`]: region fixtures on moving frames, closed through the controller;
 //! - [`damper_rows`]: the tool tip and the check of a damper row against its distance's gradient;
 //! - [`counting`]: the counting global allocator of the allocation tests;
 //! - [`conformance`]: the macro every library fixture is run through (`tests/conformance.rs`).
@@ -21,6 +22,7 @@ pub mod counting;
 pub mod damper_rows;
 pub mod finite_differences;
 pub mod mesh_shapes;
+pub mod moving_frames;
 pub mod objectives;
 pub mod point_robot;
 pub mod reference;
