@@ -1,6 +1,9 @@
 //! Safe defaults of the guidance fixtures (issue 16 §1.4): Follow with its defaults (gain 1) commanded a
 //! 10 cm step in one cycle; now its step, and StayOnAxis's, is capped by default at 0.1 m/s (and Follow's
 //! rotation at 0.5 rad/s) times dt, the caps can be raised or removed, and bad caps are refused.
+mod support;
+
+use support::free_body::free_body_state;
 
 use std::f64::consts::FRAC_PI_2;
 
@@ -9,18 +12,11 @@ use saw_controllers::fixtures::StayOnAxis;
 use saw_controllers::fixtures::{
     CartesianRows, DEFAULT_MAX_ANGULAR_SPEED, DEFAULT_MAX_LINEAR_SPEED, Follow,
 };
-use saw_controllers::{Controller, Error, Fixture, JointState, Kinematics, Mode, State};
+use saw_controllers::{Controller, Error, Fixture, Mode, State};
 
 /// A free body at the origin: joints 0-2 translate the frame "tool", joints 3-5 rotate it (J = I).
 fn body() -> State {
-    let mut s = State::new();
-    s.add_joint_state(JointState::new("q", 6)).unwrap();
-    let mut k = Kinematics::new("tool", "q", 6);
-    for i in 0..6 {
-        k.jacobian[(i, i)] = 1.0;
-    }
-    s.add_kinematics(k).unwrap();
-    s
+    free_body_state("q", "tool", Isometry3::identity(), &[0.0; 6])
 }
 
 /// The first cycle's (translation, rotation) step of `fixture` alone on the free body.

@@ -5,14 +5,15 @@
 //! motion at 20 ms with a moving target.
 mod support;
 
+use support::free_body::{free_body_state, moved};
 use support::point_robot::reversals;
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Vector3};
 use saw_controllers::fixtures::Damping;
 use saw_controllers::fixtures::JointVelocityLimits;
 use saw_controllers::fixtures::Rcm;
 use saw_controllers::fixtures::{CartesianRows, Follow};
-use saw_controllers::{Controller, JointState, Kinematics, Mode, State};
+use saw_controllers::{Controller, Mode};
 
 const TOL: f64 = 0.002;
 /// The centre is this far up the shaft (tool z) from the tip.
@@ -26,14 +27,7 @@ struct Body {
 
 impl Body {
     fn new(frame: Isometry3<f64>, rcm: Rcm, v_max: Option<f64>, dt: f64) -> Self {
-        let mut s = State::new();
-        s.add_joint_state(JointState::new("body", 6)).unwrap();
-        let mut k = Kinematics::new("tip", "body", 6);
-        k.frame = frame;
-        for i in 0..6 {
-            k.jacobian[(i, i)] = 1.0;
-        }
-        s.add_kinematics(k).unwrap();
+        let s = free_body_state("body", "tip", frame, &[0.0; 6]);
         let mut c = Controller::new(6, Mode::JointIncrement, s);
         let t = frame.translation.vector;
         let follow = Follow::to_pose(
@@ -68,11 +62,7 @@ impl Body {
         assert!(cmd.outcome().is_ok(), "{}", cmd.outcome());
         let x = cmd.x().to_vec();
         let dp = Vector3::new(x[0], x[1], x[2]);
-        let rot = UnitQuaternion::from_scaled_axis(Vector3::new(x[3], x[4], x[5]));
-        self.frame = Isometry3::from_parts(
-            Translation3::from(self.frame.translation.vector + dp),
-            rot * self.frame.rotation,
-        );
+        self.frame = moved(&self.frame, &x);
         let k = self.c.state().kinematics_id("tip").unwrap();
         self.c.state_mut().kinematics_mut(k).frame = self.frame;
         dp

@@ -6,6 +6,9 @@
 //! within the velocity limits. Plus the reproductions R2, R3 of the reliability issue, JointLimits with
 //! JointAccelerationLimits past the limit at rest, a joint faster than its velocity limit with an
 //! acceleration limit, and a plane rising at 50 mm/s.
+mod support;
+
+use support::free_body::free_body_state;
 
 use std::f64::consts::PI;
 
@@ -23,7 +26,7 @@ use saw_controllers::fixtures::kit::{
     ANGULAR_RECOVERY_RATE, CARTESIAN_RECOVERY_RATE, JOINT_RECOVERY_RATE,
 };
 use saw_controllers::fixtures::{CartesianRows, Follow};
-use saw_controllers::{Controller, JointState, Kinematics, Mode, State};
+use saw_controllers::{Controller, Mode, State};
 
 const V_MAX: f64 = 0.5;
 
@@ -38,16 +41,12 @@ struct Body {
 }
 
 fn body_state(p: Vector3<f64>, r: UnitQuaternion<f64>, q: &[f64; 6]) -> State {
-    let mut s = State::new();
-    let js = s.add_joint_state(JointState::new("q", 6)).unwrap();
-    s.joint_state_mut(js).set_positions(q);
-    let mut k = Kinematics::new("tool", "q", 6);
-    k.frame = Isometry3::from_parts(Translation3::from(p), r);
-    for i in 0..6 {
-        k.jacobian[(i, i)] = 1.0;
-    }
-    s.add_kinematics(k).unwrap();
-    s
+    free_body_state(
+        "q",
+        "tool",
+        Isometry3::from_parts(Translation3::from(p), r),
+        q,
+    )
 }
 
 impl Body {

@@ -1,6 +1,9 @@
 //! Reproductions of the reliability issue's recovery defects (16 §1.2, 1.3, 1.5; `fixture_repro.rs` R2,
 //! R3), through the Controller. Each failed on the code before the recovery rule: a contradiction every
 //! cycle (x = 0 forever), a push-out of metres per second, or a moving plane crossed by v dt per cycle.
+mod support;
+
+use support::point_robot::{move_point, point_state};
 
 use nalgebra::{Isometry3, Vector3};
 use saw_controllers::fixtures::Damping;
@@ -12,17 +15,9 @@ use saw_controllers::fixtures::Plane;
 use saw_controllers::fixtures::Sphere;
 use saw_controllers::{Controller, JointState, Kinematics, Mode, State};
 
-/// A 3-joint Cartesian point robot: q = position, J_p = I (and a fixed frame "base").
+/// The point robot (q = position, J_p = I) and a fixed frame "table".
 fn point_robot(p: Vector3<f64>) -> State {
-    let mut s = State::new();
-    let js = s.add_joint_state(JointState::new("xyz", 3)).unwrap();
-    s.joint_state_mut(js).set_positions(p.as_slice());
-    let mut k = Kinematics::new("p", "xyz", 3);
-    k.frame = Isometry3::translation(p.x, p.y, p.z);
-    for i in 0..3 {
-        k.jacobian[(i, i)] = 1.0;
-    }
-    s.add_kinematics(k).unwrap();
+    let mut s = point_state(p);
     s.add_kinematics(Kinematics::new("table", "xyz", 3))
         .unwrap();
     s
@@ -35,12 +30,7 @@ fn step_point(c: &mut Controller, p: &mut Vector3<f64>, dt: f64) -> (bool, Vecto
     let dq: Vec<f64> = cmd.joint_increments().collect();
     let dq = Vector3::new(dq[0], dq[1], dq[2]);
     *p += dq;
-    let js = c.state().joint_state_id("xyz").unwrap();
-    c.state_mut()
-        .joint_state_mut(js)
-        .set_positions(p.as_slice());
-    let k = c.state().kinematics_id("p").unwrap();
-    c.state_mut().kinematics_mut(k).frame = Isometry3::translation(p.x, p.y, p.z);
+    move_point(c, *p);
     (ok, dq)
 }
 

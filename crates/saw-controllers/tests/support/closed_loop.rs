@@ -30,7 +30,7 @@ pub fn tolerance(exact: f64, interior: f64) -> f64 {
 /// Fills the tableau from `fixtures` (one protocol cycle) and solves it. Returns z = [x; s].
 ///
 /// The project's default (native active-set) backend is used. The project's Clarabel backend is not used by
-/// default (set `REGIONS_A_BACKEND=clarabel` to use it): with its default settings it stops at its iteration
+/// default (set `CLOSED_LOOP_BACKEND=clarabel` to use it): with its default settings it stops at its iteration
 /// limit on the joint-limit slack loop (slack costs far apart) and agrees across the two modes less closely.
 pub fn cycle(
     opt: &mut ControlOptimizer,
@@ -38,7 +38,7 @@ pub fn cycle(
     ctx: &Context<'_>,
 ) -> Vec<f64> {
     fill(opt, fixtures, ctx).unwrap();
-    if std::env::var("REGIONS_A_BACKEND").as_deref() == Ok("clarabel") {
+    if std::env::var("CLOSED_LOOP_BACKEND").as_deref() == Ok("clarabel") {
         // Opt-in: run the loops through the project's Clarabel backend instead.
         let settings = Settings {
             backend: BackendKind::Clarabel,

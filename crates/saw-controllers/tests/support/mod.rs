@@ -6,6 +6,7 @@
 //! - [`reference`]: an independent reference solve of a tableau (Clarabel called directly);
 //! - [`objectives`]: tracking objectives (test-local fixtures) that drive the arm against a boundary;
 //! - [`closed_loop`]: closed loops of the test arm through the tableau protocol, cross-checked;
+//! - [`free_body`]: a free-flying 6-joint body (J = I);
 //! - [`finite_differences`]: central differences, the independent check of every row;
 //! - [`rng`]: the deterministic pseudo-random sequences of the tests;
 //! - [`mesh_shapes`]: triangle meshes for the mesh fixture;
@@ -20,6 +21,7 @@ pub mod conformance;
 pub mod counting;
 pub mod damper_rows;
 pub mod finite_differences;
+pub mod free_body;
 pub mod mesh_shapes;
 pub mod objectives;
 pub mod point_robot;

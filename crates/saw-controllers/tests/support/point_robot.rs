@@ -22,6 +22,16 @@ pub fn point_state(p: Vector3<f64>) -> State {
     s
 }
 
+/// Moves the point robot of a controller's state to p: its joint positions and its frame "p".
+pub fn move_point(c: &mut Controller, p: Vector3<f64>) {
+    let js = c.state().joint_state_id("xyz").unwrap();
+    c.state_mut()
+        .joint_state_mut(js)
+        .set_positions(p.as_slice());
+    let k = c.state().kinematics_id("p").unwrap();
+    c.state_mut().kinematics_mut(k).frame = Isometry3::translation(p.x, p.y, p.z);
+}
+
 /// A point robot under a controller: a Follow "target" capped at `max_step` metres per cycle (only), the fixture
 /// "region", and (when `v_max` is given) joint velocity limits "speed" of v_max m/s per axis.
 pub struct PointLoop {
@@ -81,14 +91,7 @@ impl PointLoop {
         let d = Vector3::new(x[0], x[1], x[2]);
         assert!(d.iter().all(|v| v.is_finite()));
         self.p += d;
-        let p = self.p;
-        let js = self.controller.state().joint_state_id("xyz").unwrap();
-        self.controller
-            .state_mut()
-            .joint_state_mut(js)
-            .set_positions(p.as_slice());
-        let k = self.controller.state().kinematics_id("p").unwrap();
-        self.controller.state_mut().kinematics_mut(k).frame = Isometry3::translation(p.x, p.y, p.z);
+        move_point(&mut self.controller, self.p);
         d
     }
 
