@@ -32,8 +32,7 @@ fn shifted(v: [f64; 7], by: f64) -> [f64; 7] {
 fixture_conformance! {
     // Guidance.
     cartesian_velocity: CartesianVelocity {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             let mut f = CartesianVelocity::new("flange", CartesianRows::Full);
             f.set_twist(Vector3::new(0.01, 0.0, -0.02), Vector3::new(0.0, 0.1, 0.0))
                 .unwrap();
@@ -48,8 +47,7 @@ fixture_conformance! {
         reads: FLANGE,
     }
     damping: Damping {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             Damping::for_joint_state("arm", 0.1).unwrap()
         },
         invalid: {
@@ -81,8 +79,7 @@ fixture_conformance! {
         reads: FLANGE,
     }
     follow: Follow {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             Follow::to_kinematics("flange", "target", CartesianRows::Linear)
                 .with_gain(K)
                 .unwrap()
@@ -105,8 +102,7 @@ fixture_conformance! {
         reads: FLANGE_AND_TARGET,
     }
     joint_position: JointPosition {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             JointPosition::new("arm", &shifted(Q_HOME, 0.01))
                 .unwrap()
                 .with_gain(K)
@@ -121,8 +117,7 @@ fixture_conformance! {
         reads: ARM,
     }
     joint_velocity: JointVelocity {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             JointVelocity::new("arm", &[0.1, -0.1, 0.0, 0.2, 0.0, -0.2, 0.05]).unwrap()
         },
         invalid: {
@@ -133,8 +128,7 @@ fixture_conformance! {
         reads: ARM,
     }
     sensor_compliance: SensorCompliance {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             SensorCompliance::new("flange", "ft", CartesianRows::Full, &[0.01; 6]).unwrap()
         },
         invalid: {
@@ -307,8 +301,7 @@ fixture_conformance! {
         reads: FLANGE,
     }
     joint_acceleration_limits: JointAccelerationLimits {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             JointAccelerationLimits::new(
                 "arm",
                 &[10.0; 7],
@@ -324,8 +317,7 @@ fixture_conformance! {
         reads: ARM,
     }
     joint_limits: JointLimits {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             JointLimits::new("arm", &shifted(Q_HOME, -0.3), &shifted(Q_HOME, 0.3)).unwrap()
         },
         invalid: {
@@ -339,8 +331,7 @@ fixture_conformance! {
         reads: ARM,
     }
     joint_velocity_limits: JointVelocityLimits {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             JointVelocityLimits::new("arm", &[1.0; 7]).unwrap()
         },
         invalid: {

@@ -12,9 +12,10 @@
 //! - **reads declared**: a NaN in each state object the fixture reads fails its cycle in the controller,
 //!   naming the fixture and the object.
 //!
-//! The scene: the 7-joint test arm at [`Q_HOME`], every Cartesian fixture on its flange, a "target" frame on
-//! a one-joint "table" (for the fixtures that follow or are attached to another frame) and a 6-axis sensor
-//! "ft". Every fixture is placed so that its cycle is well inside its damper regime (no recovery slack).
+//! The scene: the 7-joint test arm at [`Q_HOME`] and [`Q_NEAR`], every Cartesian fixture on its flange, a
+//! "target" frame on a one-joint "table" (for the fixtures that follow or are attached to another frame)
+//! and a 6-axis sensor "ft". Every fixture is placed relative to the flange at the configuration checked
+//! ([`Placement`]), well inside its damper regime (no recovery slack).
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use saw_controllers::fixtures::Damping;
@@ -97,7 +98,7 @@ pub const ARM: &[Object] = &[Object::Joints("arm")];
 
 /// The geometry the fixtures are placed by: the flange at the configuration of the check (so that every
 /// fixture keeps the same place relative to the flange at each configuration checked).
-pub struct Home {
+pub struct Placement {
     /// The flange's position.
     pub p: Vector3<f64>,
     /// The flange's orientation.
@@ -110,13 +111,13 @@ pub struct Home {
     pub target: Isometry3<f64>,
 }
 
-/// The geometry with the arm at `q`.
-pub fn home(q: &[f64]) -> Home {
+/// The placement with the arm at `q`.
+pub fn placement(q: &[f64]) -> Placement {
     let (frame, _) = arm_kinematics(q);
     let axis = frame.rotation * Vector3::z();
     let across = frame.rotation * Vector3::x();
     let p = frame.translation.vector;
-    Home {
+    Placement {
         p,
         rotation: frame.rotation,
         axis,
@@ -129,13 +130,14 @@ pub fn home(q: &[f64]) -> Home {
 }
 
 /// The scene's state with the arm at `q`: joint state "arm" with kinematics "flange", joint state "table"
-/// with kinematics "target", sensor "ft"; commanded velocities zero.
-pub fn state(q: &[f64]) -> State {
+/// with kinematics "target" (where the [`Placement`] at `placed` puts it), sensor "ft"; commanded velocities
+/// zero.
+pub fn state(placed: &[f64], q: &[f64]) -> State {
     let mut arm = ArmState::new(q);
     let s = &mut arm.state;
     s.add_joint_state(JointState::new("table", 1)).unwrap();
     let mut target = Kinematics::new("target", "table", 1);
-    target.frame = home(&Q_HOME).target;
+    target.frame = placement(placed).target;
     target.jacobian[(0, 0)] = 1.0;
     s.add_kinematics(target).unwrap();
     let ft = s.add_sensor(SensorValue::new("ft", 6)).unwrap();
@@ -210,14 +212,14 @@ pub fn assert_invalid<T>(fixture: &str, parameter: &str, result: Result<T, Error
 /// The rows of a freshly built fixture at `q`.
 /// The rows at `q` of a fixture freshly built with the geometry at `placed`.
 fn rows(
-    build: &dyn Fn(&Home) -> Box<dyn Fixture>,
+    build: &dyn Fn(&Placement) -> Box<dyn Fixture>,
     placed: &[f64],
     q: &[f64],
     mode: Mode,
     dt: f64,
 ) -> Filled {
-    let mut f = build(&home(placed));
-    initialized_rows(f.as_mut(), &state(q), mode, dt)
+    let mut f = build(&placement(placed));
+    initialized_rows(f.as_mut(), &state(placed, q), mode, dt)
 }
 
 /// Asserts |a - b| <= tol (1 + |a|) elementwise, row by row.
@@ -234,7 +236,7 @@ fn assert_rows(a: &[Vec<f64>], b: &[Vec<f64>], tol: f64, what: &str) {
 }
 
 /// Asserts that the rows of velocity mode are those of increment mode with the x coefficients times dt.
-pub fn assert_modes_agree(name: &str, build: &dyn Fn(&Home) -> Box<dyn Fixture>) {
+pub fn assert_modes_agree(name: &str, build: &dyn Fn(&Placement) -> Box<dyn Fixture>) {
     for dt in [0.01, 0.001] {
         for q in [Q_HOME, Q_NEAR] {
             let inc = rows(build, &q, &q, Mode::JointIncrement, dt);
@@ -266,7 +268,7 @@ pub fn assert_modes_agree(name: &str, build: &dyn Fn(&Home) -> Box<dyn Fixture>)
 /// fixture in its damper regime, where the rows are the gap's gradient).
 pub fn assert_rows_match_finite_differences(
     name: &str,
-    build: &dyn Fn(&Home) -> Box<dyn Fixture>,
+    build: &dyn Fn(&Placement) -> Box<dyn Fixture>,
     quantity: Quantity,
 ) {
     let (gain, tol, objective, selected): (f64, f64, bool, RowSet) = match quantity {
@@ -345,7 +347,7 @@ pub fn assert_rows_match_finite_differences(
 
 /// How one controller cycle ended.
 fn outcome(name: &str, fixture: Box<dyn Fixture>, object: Option<Object>) -> Result<(), String> {
-    let mut s = state(&Q_HOME);
+    let mut s = state(&Q_HOME, &Q_HOME);
     let mut ctl = Controller::new(7, Mode::JointVelocity, s.clone());
     ctl.add("damping", Damping::new(7, 0.1).unwrap()).unwrap();
     ctl.add(name, fixture).unwrap();
@@ -368,10 +370,10 @@ fn outcome(name: &str, fixture: Box<dyn Fixture>, object: Option<Object>) -> Res
 /// cycle naming the fixture and the object.
 pub fn assert_reads_declared(
     name: &str,
-    build: &dyn Fn(&Home) -> Box<dyn Fixture>,
+    build: &dyn Fn(&Placement) -> Box<dyn Fixture>,
     reads: &[Object],
 ) {
-    let h = home(&Q_HOME);
+    let h = placement(&Q_HOME);
     assert_eq!(
         outcome(name, build(&h), None),
         Ok(()),
@@ -438,7 +440,7 @@ pub fn reexported_fixtures(mod_rs: &str) -> Vec<String> {
 macro_rules! fixture_conformance {
     ($(
         $module:ident : $ty:ident {
-            build: |$home:ident| $build:expr,
+            build: |$placement:pat_param| $build:expr,
             invalid: { $( $parameter:literal => $bad:expr ),* $(,)? },
             rows: $rows:expr,
             reads: $reads:expr $(,)?
@@ -451,7 +453,7 @@ macro_rules! fixture_conformance {
                 use super::*;
                 use $crate::support::conformance as conformance;
 
-                fn build($home: &conformance::Home) -> Box<dyn saw_controllers::Fixture> {
+                fn build($placement: &conformance::Placement) -> Box<dyn saw_controllers::Fixture> {
                     let fixture: $ty = $build;
                     Box::new(fixture)
                 }
