@@ -32,8 +32,7 @@ fn shifted(v: [f64; 7], by: f64) -> [f64; 7] {
 fixture_conformance! {
     // Guidance.
     cartesian_velocity: CartesianVelocity {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             let mut f = CartesianVelocity::new("flange", CartesianRows::Full);
             f.set_twist(Vector3::new(0.01, 0.0, -0.02), Vector3::new(0.0, 0.1, 0.0))
                 .unwrap();
@@ -48,8 +47,7 @@ fixture_conformance! {
         reads: FLANGE,
     }
     damping: Damping {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             Damping::for_joint_state("arm", 0.1).unwrap()
         },
         invalid: {
@@ -81,8 +79,7 @@ fixture_conformance! {
         reads: FLANGE,
     }
     follow: Follow {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             Follow::to_kinematics("flange", "target", CartesianRows::Linear)
                 .with_gain(K)
                 .unwrap()
@@ -105,8 +102,7 @@ fixture_conformance! {
         reads: FLANGE_AND_TARGET,
     }
     joint_position: JointPosition {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             // Uncapped: the rows are checked against the error's derivative; the default cap is
             // tested in guidance_default_caps.rs.
             JointPosition::new("arm", &shifted(Q_HOME, 0.01))
@@ -125,8 +121,7 @@ fixture_conformance! {
         reads: ARM,
     }
     joint_velocity: JointVelocity {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             JointVelocity::new("arm", &[0.1, -0.1, 0.0, 0.2, 0.0, -0.2, 0.05]).unwrap()
         },
         invalid: {
@@ -137,8 +132,7 @@ fixture_conformance! {
         reads: ARM,
     }
     sensor_compliance: SensorCompliance {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             SensorCompliance::new("flange", "ft", CartesianRows::Full, &[0.01; 6]).unwrap()
         },
         invalid: {
@@ -311,8 +305,7 @@ fixture_conformance! {
         reads: FLANGE,
     }
     joint_acceleration_limits: JointAccelerationLimits {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             JointAccelerationLimits::new(
                 "arm",
                 &[10.0; 7],
@@ -328,8 +321,7 @@ fixture_conformance! {
         reads: ARM,
     }
     joint_limits: JointLimits {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             JointLimits::new("arm", &shifted(Q_HOME, -0.3), &shifted(Q_HOME, 0.3)).unwrap()
         },
         invalid: {
@@ -343,8 +335,7 @@ fixture_conformance! {
         reads: ARM,
     }
     joint_velocity_limits: JointVelocityLimits {
-        build: |h| {
-            let _ = h;
+        build: |_| {
             JointVelocityLimits::new("arm", &[1.0; 7]).unwrap()
         },
         invalid: {
