@@ -43,8 +43,10 @@
 //!
 //! # Counting
 //!
-//! `num_vars` is the number of motion variables x of a tableau ([`ControlOptimizer::num_vars`], the
-//! columns of [`Rows::x`]) and, for a [`Problem`], every column (a problem has no slacks). `objective_rows`
+//! `num_vars` is always the number of motion variables x ([`ControlOptimizer::num_vars`], the columns of
+//! [`Rows::x`]); `num_columns` is the length of z = [x; s], x plus slacks
+//! ([`ControlOptimizer::num_columns`]; [`Problem::num_columns`], every column of C, as a problem does not
+//! tell motion variables from slacks). `objective_rows`
 //! never counts the slack-cost rows the tableau adds ([`BlockSize::objective_rows`],
 //! [`ControlOptimizer::objective_rows`]).
 

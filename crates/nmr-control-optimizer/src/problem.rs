@@ -32,9 +32,12 @@ pub struct ProblemRef<'a> {
 }
 
 impl<'a> ProblemRef<'a> {
-    /// Number of variables n: every column of C (a problem has no slacks; a tableau's slacks are ordinary
-    /// variables in [`ControlOptimizer::to_problem`](crate::ControlOptimizer::to_problem)).
-    pub fn num_vars(&self) -> usize {
+    /// Number of columns n of z: every column of C. A problem does not tell motion variables from slacks
+    /// (a tableau's slacks are ordinary columns in
+    /// [`ControlOptimizer::to_problem`](crate::ControlOptimizer::to_problem)), so this is the tableau's
+    /// [`num_columns`](crate::ControlOptimizer::num_columns), x plus slacks; `num_vars` is x alone, and only a
+    /// tableau or a controller knows it.
+    pub fn num_columns(&self) -> usize {
         self.c.ncols()
     }
 
@@ -265,8 +268,8 @@ impl Problem {
         self
     }
 
-    /// Number of variables n: every column of C (see [`ProblemRef::num_vars`]).
-    pub fn num_vars(&self) -> usize {
+    /// Number of columns n of z: every column of C (see [`ProblemRef::num_columns`]).
+    pub fn num_columns(&self) -> usize {
         self.c.ncols()
     }
 

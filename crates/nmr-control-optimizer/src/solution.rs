@@ -28,8 +28,8 @@ pub enum Constraint {
 pub struct Solution {
     /// The outcome.
     pub status: Status,
-    /// z = [x; s], of length num_vars + num_slacks. Always finite. Zero when the status is a contradiction of
-    /// the inequalities.
+    /// z = [x; s], of length num_columns (a tableau's num_vars + num_slacks). Always finite. Zero when the
+    /// status is a contradiction of the inequalities or a numerical failure.
     pub x: Col<f64>,
     /// ||C z - d||^2 at x.
     pub objective: f64,
@@ -39,7 +39,7 @@ pub struct Solution {
     pub inequality_multipliers: Col<f64>,
     /// mu, one per equality row.
     pub equality_multipliers: Col<f64>,
-    /// nu, one per variable (positive: lower bound active; negative: upper bound active).
+    /// nu, one per column of z (positive: lower bound active; negative: upper bound active).
     pub bound_multipliers: Col<f64>,
     /// The constraints active at x (equalities included), in the order the solver added them.
     pub active_set: Vec<Constraint>,
@@ -67,7 +67,7 @@ impl Default for Solution {
 impl Solution {
     /// Resizes every part for a problem of the given size (no allocation when the size is unchanged or smaller
     /// than before) and clears them.
-    pub fn reset(&mut self, num_vars: usize, inequality_rows: usize, equality_rows: usize) {
+    pub fn reset(&mut self, num_columns: usize, inequality_rows: usize, equality_rows: usize) {
         /// Zeroes v at length len, resizing only when the length changes (the steady cycle's case costs a
         /// comparison, not a call into faer's resize).
         fn zeroed(v: &mut Col<f64>, len: usize) {
@@ -77,15 +77,15 @@ impl Solution {
             v.fill(0.0);
         }
         self.status = Status::Optimal;
-        zeroed(&mut self.x, num_vars);
+        zeroed(&mut self.x, num_columns);
         self.objective = 0.0;
         self.iterations = 0;
         zeroed(&mut self.inequality_multipliers, inequality_rows);
         zeroed(&mut self.equality_multipliers, equality_rows);
-        zeroed(&mut self.bound_multipliers, num_vars);
+        zeroed(&mut self.bound_multipliers, num_columns);
         self.active_set.clear();
         self.conflicting.clear();
-        let cap = inequality_rows + equality_rows + 2 * num_vars;
+        let cap = inequality_rows + equality_rows + 2 * num_columns;
         if self.active_set.capacity() < cap {
             self.active_set.reserve(cap);
         }

@@ -361,12 +361,13 @@ impl ControlOptimizer {
     /// replaces it.
     pub fn load_problem(&mut self, problem: &Problem) -> Result<(), Error> {
         problem.as_ref().validate()?;
-        let num_vars = problem.num_vars();
+        let num_columns = problem.num_columns();
         check_size(
-            num_vars,
+            num_columns,
             sum(&[problem.c.nrows(), problem.a.nrows(), problem.e.nrows()]),
         )?;
-        self.num_vars = num_vars;
+        // (A loaded problem has no slacks: every column is a motion variable.)
+        self.num_vars = num_columns;
         self.try_allocate_sizes(BlockSize::new(
             problem.c.nrows(),
             problem.a.nrows(),

@@ -197,14 +197,14 @@ fn r11_equalities_of_very_different_scales_are_optimal() {
     // Each equality row to its own scale: |e_i x - f_i| small against ||e_i|| ||x|| + |f_i|.
     for i in 0..p.e.nrows() {
         let (mut r, mut s) = (-p.f[i], p.f[i].abs());
-        for j in 0..p.num_vars() {
+        for j in 0..p.num_columns() {
             r += p.e[(i, j)] * theirs.x[j];
             s += (p.e[(i, j)] * theirs.x[j]).abs();
         }
         assert!(r.abs() <= 1e-9 * s, "equality {i}: residual {r:e} of {s:e}");
     }
     // C has full column rank here: x is unique.
-    for j in 0..p.num_vars() {
+    for j in 0..p.num_columns() {
         assert!(
             (ours.x[j] - theirs.x[j]).abs() <= 1e-4 * (1.0 + ours.x[j].abs()),
             "x[{j}]: native {} vs clarabel {}",

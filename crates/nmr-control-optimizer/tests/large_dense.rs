@@ -37,7 +37,7 @@ fn dense(seed: u64) -> Problem {
 /// p with a lower bound of -1e300 on its first variable: never binding, but a bound keeps the iterations in
 /// the original coordinates.
 fn in_original_coordinates(p: &Problem) -> Problem {
-    let n = p.num_vars();
+    let n = p.num_columns();
     let lower = Col::from_fn(n, |j| if j == 0 { -1e300 } else { f64::NEG_INFINITY });
     p.clone().with_bounds(lower, Col::full(n, f64::INFINITY))
 }
@@ -46,7 +46,7 @@ fn in_original_coordinates(p: &Problem) -> Problem {
 fn contradictory(seed: u64) -> Problem {
     let p = dense(seed);
     let mut r = Rng(seed ^ 0x5A5A);
-    let (n, ma) = (p.num_vars(), p.a.nrows());
+    let (n, ma) = (p.num_columns(), p.a.nrows());
     let av = r.col(n, -1.0, 1.0);
     let a = Mat::from_fn(ma + 2, n, |i, j| match i {
         _ if i < ma => p.a[(i, j)],
@@ -81,7 +81,7 @@ fn rank_deficient_faces_are_met_to_rounding() {
     let mut r = Rng(0xface);
     while seeds.len() < 40 {
         let seed = r.next_u64();
-        if dense(seed).c.nrows() < dense(seed).num_vars() {
+        if dense(seed).c.nrows() < dense(seed).num_columns() {
             seeds.push(seed);
         }
     }
@@ -106,7 +106,7 @@ proptest! {
         let p = dense(seed);
         let (s, c) = native_against_clarabel(&p, 1e-8).map_err(TestCaseError::fail)?;
         prop_assume!(c.status == Status::Optimal);
-        if p.c.nrows() >= p.num_vars() {
+        if p.c.nrows() >= p.num_columns() {
             // Full rank: one optimum.
             prop_assert!(max_dx(&s, &c) < 1e-4, "x differs from clarabel's by {}", max_dx(&s, &c));
         } else {
@@ -123,9 +123,9 @@ proptest! {
         let x = in_original_coordinates(&p).solve_with(&native()).unwrap();
         prop_assert_eq!(y.status, x.status);
         // (Rank-deficient C: R_e is conditioned 1e5 and worse; 2 000 cases agreed to 5.5e-12.)
-        let (tol_obj, tol) = if p.c.nrows() >= p.num_vars() { (1e-12, 1e-10) } else { (1e-10, 1e-9) };
+        let (tol_obj, tol) = if p.c.nrows() >= p.num_columns() { (1e-12, 1e-10) } else { (1e-10, 1e-9) };
         prop_assert!(rel(y.objective, x.objective) < tol_obj, "{} vs {}", y.objective, x.objective);
-        prop_assert!(max_dx(&y, &x) < tol, "x differs by {} (C {} x {})", max_dx(&y, &x), p.c.nrows(), p.num_vars());
+        prop_assert!(max_dx(&y, &x) < tol, "x differs by {} (C {} x {})", max_dx(&y, &x), p.c.nrows(), p.num_columns());
         prop_assert_eq!(&y.active_set, &x.active_set);
     }
 
@@ -145,7 +145,7 @@ proptest! {
             })
             .collect();
         prop_assert!(!named.is_empty());
-        let n = p.num_vars();
+        let n = p.num_columns();
         let sub = Problem::new(Mat::zeros(0, n), Col::zeros(0))
             .with_inequalities(
                 Mat::from_fn(named.len(), n, |i, j| p.a[(named[i], j)]),

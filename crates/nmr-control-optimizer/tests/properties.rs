@@ -39,7 +39,7 @@ fn feasible(seed: u64) -> Problem {
 fn infeasible(seed: u64) -> (Problem, usize, usize) {
     let mut p = feasible(seed);
     let mut r = Rng(seed ^ 0xABCD);
-    let n = p.num_vars();
+    let n = p.num_columns();
     let ma = p.a.nrows();
     let i1 = (r.next_u64() % (ma as u64 + 1)) as usize;
     let i2 = (r.next_u64() % (ma as u64 + 2)) as usize;
@@ -58,7 +58,7 @@ fn infeasible(seed: u64) -> (Problem, usize, usize) {
 
 /// The constraints named in `conflicting` as a feasibility problem of their own.
 fn named_rows(p: &Problem, s: &Solution) -> Problem {
-    let n = p.num_vars();
+    let n = p.num_columns();
     let (mut a, mut b, mut e, mut f) = (vec![], vec![], vec![], vec![]);
     let mut lower = Col::full(n, f64::NEG_INFINITY);
     let mut upper = Col::full(n, f64::INFINITY);
@@ -92,7 +92,7 @@ fn named_rows(p: &Problem, s: &Solution) -> Problem {
 /// and the column both unbounded): C loses rank, the optimal value stays.
 fn duplicated(seed: u64) -> (Problem, Problem) {
     let mut p0 = feasible(seed);
-    let n = p0.num_vars();
+    let n = p0.num_columns();
     let k = (seed % n as u64) as usize;
     // Column k must be unbounded, or the copy would relax its bounds.
     p0.lower[k] = f64::NEG_INFINITY;
@@ -144,7 +144,7 @@ fn warm_cold(seed: u64) -> Result<(), TestCaseError> {
     prop_assert_eq!(s.status, cold.status);
     if s.status.is_optimal() {
         prop_assert!(rel(s.objective, cold.objective) < 1e-9);
-        let dx = (0..q.num_vars())
+        let dx = (0..q.num_columns())
             .map(|j| (s.x[j] - cold.x[j]).abs())
             .fold(0.0, f64::max);
         prop_assert!(dx < 1e-7, "warm and cold x differ by {}", dx);

@@ -40,19 +40,11 @@ fn input(seed: u64) -> Vec<u8> {
         .collect()
 }
 
-/// Seeds whose input breaks the invariant, kept below as their own (ignored) tests until the solver is
-/// fixed: its active-set invariant checks (debug assertions) panic inside `solve`, which the controller
-/// catches and reports as `OptimizerPanicked("solve")`, a safe stop that names no culprit.
-const KNOWN_SOLVER_PANICS: [u64; 4] = [549, 748, 2574, 2788];
-
 #[test]
 fn seeded_inputs_keep_the_invariant() {
     let mut failures = Vec::new();
     let mut total = controller_cycle::Tally::default();
     for seed in 0..3000 {
-        if KNOWN_SOLVER_PANICS.contains(&seed) {
-            continue;
-        }
         match check_controller_bytes(&input(seed)) {
             Ok(t) => {
                 total.ok += t.ok;
@@ -79,7 +71,6 @@ fn found(bytes: &[u8]) {
 }
 
 #[test]
-#[ignore = "the active-set solver's debug invariant checks panic in solve (a solver defect, open)"]
 fn found_solver_panic_seed549() {
     found(include_bytes!(
         "fuzz_support/found/solver_panic_seed549.bin"
@@ -87,7 +78,6 @@ fn found_solver_panic_seed549() {
 }
 
 #[test]
-#[ignore = "the active-set solver's debug invariant checks panic in solve (a solver defect, open)"]
 fn found_solver_panic_seed748() {
     found(include_bytes!(
         "fuzz_support/found/solver_panic_seed748.bin"
@@ -95,7 +85,6 @@ fn found_solver_panic_seed748() {
 }
 
 #[test]
-#[ignore = "the active-set solver's debug invariant checks panic in solve (a solver defect, open)"]
 fn found_solver_panic_seed2574() {
     found(include_bytes!(
         "fuzz_support/found/solver_panic_seed2574.bin"
@@ -103,7 +92,6 @@ fn found_solver_panic_seed2574() {
 }
 
 #[test]
-#[ignore = "the active-set solver's debug invariant checks panic in solve (a solver defect, open)"]
 fn found_solver_panic_seed2788() {
     found(include_bytes!(
         "fuzz_support/found/solver_panic_seed2788.bin"

@@ -63,7 +63,7 @@ impl AnswerCheck {
         first: bool,
     ) -> bool {
         let z = sol.x.as_ref();
-        if !sol.objective.is_finite() || z.nrows() != p.num_vars() {
+        if !sol.objective.is_finite() || z.nrows() != p.num_columns() {
             return false;
         }
         if crate::columns::first_non_finite(z).is_some() {

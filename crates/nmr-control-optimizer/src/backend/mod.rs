@@ -86,7 +86,7 @@ impl Solver {
     /// it goes, see [`ActiveSetSolver::solve`]), behind the guards of the type's documentation.
     pub fn solve(&mut self, problem: ProblemRef<'_>, solution: &mut Solution) -> Result<(), Error> {
         check_size(
-            problem.num_vars(),
+            problem.num_columns(),
             sum(&[problem.c.nrows(), problem.a.nrows(), problem.e.nrows()]),
         )?;
         let backend = self.solve_with_backend(problem, solution)?;
@@ -136,7 +136,7 @@ impl Solver {
         solution: &mut Solution,
     ) -> Result<BackendKind, Error> {
         let backend = match self.settings.backend {
-            BackendKind::Auto if problem.num_vars() > self.settings.auto_clarabel_above => {
+            BackendKind::Auto if problem.num_columns() > self.settings.auto_clarabel_above => {
                 BackendKind::Clarabel
             }
             BackendKind::Auto => BackendKind::ActiveSet,
@@ -159,7 +159,7 @@ impl Solver {
     /// start from it.
     fn numerical_failure(&mut self, problem: &ProblemRef<'_>, solution: &mut Solution) {
         let iterations = solution.iterations;
-        solution.reset(problem.num_vars(), problem.a.nrows(), problem.e.nrows());
+        solution.reset(problem.num_columns(), problem.a.nrows(), problem.e.nrows());
         solution.status = Status::NumericalFailure;
         solution.iterations = iterations;
         solution.objective = (0..problem.d.nrows())

@@ -164,7 +164,7 @@ pub fn cnorm(c: &Col<f64>) -> f64 {
 /// [stationarity of C^T (C z - d) = A^T lambda + E^T mu + nu, primal violation, multiplier sign,
 /// complementarity].
 pub fn kkt_residuals(p: &Problem, sol: &Solution) -> [f64; 4] {
-    let n = p.num_vars();
+    let n = p.num_columns();
     let z = &sol.x;
     let res = &p.c * z - &p.d;
     let mut st = p.c.transpose() * &res;
@@ -247,7 +247,7 @@ pub fn check_certificate(p: &Problem, sol: &Solution) -> Result<(), String> {
     if sol.conflicting.is_empty() {
         return Err("no certificate".into());
     }
-    let n = p.num_vars();
+    let n = p.num_columns();
     // Rows (normal, rhs, free sign) of the listed constraints.
     let rows: Vec<(Vec<f64>, f64, bool)> = sol
         .conflicting

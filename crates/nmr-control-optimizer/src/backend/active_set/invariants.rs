@@ -7,50 +7,52 @@
 //! - while x is the optimum on the active face (after `solve_eqp`, and through the steps in x that follow), every
 //!   active constraint holds with equality at x.
 //!
-//! The tolerances are loose against rounding (R_e's conditioning enters the images) and tight against a
-//! wrong column or a lost rotation, which break the identities at the size of the entries. Non-finite data,
-//! which the solve reports as an error, is not checked; nor is an identity whose own evaluation overflows
-//! (finite data near the ends of the double range, e.g. rows of norm 1e300): floating point cannot state it
-//! there, and the front end's answer check and equilibrated re-solve are what guard such problems.
+//! Every tolerance is relative to the data: Q's columns are unit whatever the scale; the second identity is
+//! measured against ||m_j||, the third against ||n_j|| (||x|| + ||x_unc||) + |rhs_j|, each divided through so
+//! that rows of norm 1e155 or 1e-200 are checked without overflow. The last two also grow with the rounding
+//! that R_e's conditioning puts into the images and the face's x (about n eps kappa(R_e), kappa estimated by
+//! the ratio of R_e's extreme diagonal entries): loose against rounding, tight against a wrong column or a
+//! lost rotation, which break the identities at the size of the entries. An identity whose operands are not
+//! finite (non-finite data, reported as an error after the solve, or images that overflow the doubles) is
+//! not checked: the front end's answer check and equilibrated re-solve guard that solve.
 
 use super::{ActiveSetSolver, Coords};
 use crate::dense::simd::{dot, norm2};
 use crate::dense::triangular::solve_upper_transpose;
 
-/// The magnitudes of data entries within which the invariants are checked (see `check_factor`).
-const CHECKABLE_MIN: f64 = 1e-60;
-/// See [`CHECKABLE_MIN`].
-const CHECKABLE_MAX: f64 = 1e60;
 /// Largest |Q^T Q - I| entry.
 const ORTHONORMAL_TOL: f64 = 1e-8;
-/// Largest ||m_j - Q R_act e_j|| relative to ||m_j||.
+/// Largest ||m_j - Q R_act e_j|| relative to ||m_j||, on a well-conditioned R_e.
 const FACTOR_TOL: f64 = 1e-6;
-/// Largest |n_j . x - rhs_j| relative to ||n_j|| (||x|| + ||x_unc||) + |rhs_j| + 1.
+/// Largest |n_j . x - rhs_j| relative to ||n_j|| (||x|| + ||x_unc||) + |rhs_j| + 1, on a well-conditioned
+/// R_e.
 const TIGHT_TOL: f64 = 1e-6;
 
 impl ActiveSetSolver {
     /// Panics when an invariant of the active factor fails (see the module doc).
     pub(super) fn check_factor(&mut self) {
         let (n, q) = (self.n, self.active.len());
-        // Non-finite data (reported to the caller after the solve) spoils the factor: nothing to check.
         let (ma, me) = (self.ma, self.me);
-        // Nor data whose entries span more than the identities' tolerances can absorb: there the solve's
-        // rounding is itself at the size of the entries, and the front end's answer check and equilibrated
-        // re-solve are what guard the result.
-        let checkable = |v: &[f64]| {
-            v.iter().all(|x| {
-                x.is_finite() && (*x == 0.0 || (CHECKABLE_MIN..=CHECKABLE_MAX).contains(&x.abs()))
-            })
-        };
-        if !(checkable(&self.acol[..ma * n])
-            && checkable(&self.bvec[..ma])
-            && checkable(&self.erow[..me * n])
-            && checkable(&self.fvec[..me])
-            && checkable(&self.re[..n * n])
-            && checkable(&self.g[..n]))
+        // Non-finite data (reported to the caller after the solve) spoils the factor: nothing to check.
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !(finite(&self.acol[..ma * n])
+            && finite(&self.bvec[..ma])
+            && finite(&self.erow[..me * n])
+            && finite(&self.fvec[..me])
+            && finite(&self.re[..n * n])
+            && finite(&self.g[..n]))
         {
             return;
         }
+        // The rounding that R_e's conditioning adds to the images and to the face's x.
+        let (mut dmin, mut dmax) = (f64::INFINITY, 0.0f64);
+        for j in 0..n {
+            let d = self.re[j * n + j].abs();
+            dmin = dmin.min(d);
+            dmax = dmax.max(d);
+        }
+        let rounding = n as f64 * f64::EPSILON * (dmax / dmin);
+        let (factor_tol, tight_tol) = (FACTOR_TOL + rounding, TIGHT_TOL + rounding);
         assert!(q <= n, "{q} active constraints for {n} variables");
         for a in 0..q {
             for b in 0..=a {
@@ -81,18 +83,16 @@ impl ActiveSetSolver {
                     *o += rij * v;
                 }
             }
-            let err = m
-                .iter()
-                .zip(&qr[..n])
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum::<f64>()
-                .sqrt();
-            let mn = norm2(m);
+            for (d, v) in qr[..n].iter_mut().zip(m.iter()) {
+                *d = v - *d;
+            }
+            // (Both norms scaled against overflow: images of rows of norm 1e155 are checked too.)
+            let (err, mn) = (norm2(&qr[..n]), norm2(m));
             if !(err.is_finite() && mn.is_finite()) {
                 continue;
             }
             assert!(
-                err <= FACTOR_TOL * mn,
+                err <= factor_tol * mn,
                 "R_e^-T n - Q R_act e = {err} against ||m|| = {mn} for active {j} (constraint {id})"
             );
         }
@@ -105,12 +105,15 @@ impl ActiveSetSolver {
                 self.normal_into(id, &mut nv[..n]);
                 let nn = norm2(&nv[..n]);
                 self.check = nv;
-                let scale = nn * scale_x + rhs.abs();
-                if !((r - rhs).is_finite() && scale.is_finite()) {
+                // |r - rhs| <= tol (nn scale_x + |rhs| + 1), divided by nn so that it cannot overflow.
+                let res = (r - rhs).abs();
+                let nn1 = if nn > 0.0 { nn } else { 1.0 };
+                let allowed = tight_tol * (scale_x + rhs.abs() / nn1 + 1.0 / nn1);
+                if !(res.is_finite() && allowed.is_finite()) {
                     continue;
                 }
                 assert!(
-                    (r - rhs).abs() <= TIGHT_TOL * (nn * scale_x + rhs.abs() + 1.0),
+                    res / nn1 <= allowed,
                     "active constraint {id} not tight: n . x - rhs = {}",
                     r - rhs
                 );

@@ -2,11 +2,26 @@
 //! dropping the active ones whose multipliers would turn negative, until none is violated, infeasibility is
 //! proven, or the iteration limit is reached.
 
-use super::tuning::{NEGLIGIBLE_MOVE, STEPS_WITHOUT_REFRESH, Y_VIOLATED_DIV};
+use super::tuning::{IMAGE_ROUNDING, NEGLIGIBLE_MOVE, STEPS_WITHOUT_REFRESH, Y_VIOLATED_DIV};
 use super::{ActiveSetSolver, Coords, Outcome};
 use crate::Solution;
 use crate::dense::simd::{axpy, dot};
 use crate::dense::triangular::solve_upper;
+
+/// The full step t2 = -sp / ||zy||^2 that makes a violated constraint (violation sp < 0) tight along its
+/// remainder zy. The square of ||zy|| overflows for a row of norm near 1e155 (and underflows near 1e-155)
+/// where the step itself is an ordinary number: a zero (or infinite) step would add the constraint without
+/// reaching it, and x would leave the active face. Outside that range the quotient is taken in two
+/// divisions; inside it, as one, so that the usual problems round as they always have.
+#[inline]
+pub(super) fn full_step(sp: f64, d2: f64) -> f64 {
+    let d2sq = d2 * d2;
+    if d2sq.is_finite() && d2sq >= f64::MIN_POSITIVE {
+        -sp / d2sq
+    } else {
+        (-sp / d2) / d2
+    }
+}
 
 impl ActiveSetSolver {
     /// The dual active-set iterations from a dual-feasible start (x optimal on the active set, u >= 0, just
@@ -94,12 +109,18 @@ impl ActiveSetSolver {
                 // shrink an angle between independent normals below the tolerance. Such a claim is checked
                 // on the normals themselves before it becomes a certificate.
                 if dependent && t1 == f64::INFINITY && q < n && d2 > 0.0 && !self.spans_normal(p) {
+                    if d2 <= IMAGE_ROUNDING * f64::EPSILON * self.dm {
+                        // Independent normals whose images R_e^{-T} n differ by rounding only: R_e is too
+                        // ill-conditioned for the factor to hold p apart from the active ones, and adding
+                        // it would make Q's new column a copy of the old ones. No answer from this factor.
+                        break 'run Outcome::NumericalFailure;
+                    }
                     dependent = false;
                 }
                 let t2 = if dependent {
                     f64::INFINITY
                 } else {
-                    -sp / (d2 * d2)
+                    full_step(sp, d2)
                 };
                 let t = t1.min(t2);
                 if t == f64::INFINITY {

@@ -101,6 +101,8 @@ enum Outcome {
     Optimal,
     Infeasible,
     IterationLimit,
+    /// The factor cannot be continued in double precision (see `iterate`).
+    NumericalFailure,
 }
 
 /// The coordinates the iterations run in (`transformed`).
@@ -308,6 +310,15 @@ impl ActiveSetSolver {
                 return Ok(());
             }
             Outcome::IterationLimit => out.status = Status::IterationLimit,
+            Outcome::NumericalFailure => {
+                out.status = Status::NumericalFailure;
+                out.x.fill(0.0);
+                self.x[..n].fill(0.0);
+                out.objective = self.objective_at_x();
+                self.warm.clear();
+                self.warm_dims = None;
+                return Ok(());
+            }
             Outcome::Optimal => {
                 out.status = if eq_contradiction {
                     Status::ContradictoryEqualities

@@ -58,6 +58,11 @@ pub(super) const Y_MIN_N: usize = 16;
 /// estimate of the iterations to come.
 pub(super) const Y_VIOLATED_DIV: usize = 4;
 
+/// A remainder ||zy|| of a new image within this many units of rounding (f64::EPSILON ||m||) is rounding
+/// only: when the normals themselves are independent (`spans_normal`), the factor cannot hold the new one
+/// apart from the active ones, and the solve stops with a numerical failure instead of a wrong factor.
+pub(super) const IMAGE_ROUNDING: f64 = 64.0;
+
 // ----- The certificate (step 4).
 
 /// A proof of infeasibility must exceed this many units of rounding (f64::EPSILON) of its own terms.

@@ -21,7 +21,7 @@ impl ActiveSetSolver {
     /// Copies the data and factors C. Returns (rank_deficient, eps).
     pub(super) fn setup(&mut self, p: &ProblemRef<'_>, s: &Settings) -> (bool, f64) {
         self.mv_id = None;
-        let n = p.num_vars();
+        let n = p.num_columns();
         let (mc, ma, me) = (p.c.nrows(), p.a.nrows(), p.e.nrows());
         self.n = n;
         self.mc = mc;

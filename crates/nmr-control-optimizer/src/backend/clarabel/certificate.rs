@@ -37,7 +37,7 @@ impl ClarabelSolver {
         if radius <= FARKAS_MARGIN * scale {
             return false;
         }
-        out.reset(p.num_vars(), p.a.nrows(), p.e.nrows());
+        out.reset(p.num_columns(), p.a.nrows(), p.e.nrows());
         out.iterations = iterations;
         out.status = if eq.is_some() {
             Status::ContradictoryBoth
@@ -63,7 +63,7 @@ impl ClarabelSolver {
         eq_residual: Option<&[f64]>,
         out: &mut Solution,
     ) {
-        let n = p.num_vars();
+        let n = p.num_columns();
         let (me, ma) = (p.e.nrows(), p.a.nrows());
         // Every stacked row: (constraint, dual, row norm, whether its dual may be negative).
         let mut rows: Vec<(Constraint, f64, f64, bool)> = Vec::with_capacity(z.len());
@@ -163,7 +163,7 @@ impl ClarabelSolver {
 /// proves nothing. Returns rho and the scale it is judged against: the largest distance of a row's
 /// hyperplane from the origin, |h_i| / ||k_i||.
 pub(super) fn farkas_radius(p: ProblemRef<'_>, f: &[f64], z: &[f64]) -> (f64, f64) {
-    let n = p.num_vars();
+    let n = p.num_columns();
     let (me, ma) = (p.e.nrows(), p.a.nrows());
     let mut r = vec![0.0; n];
     let mut hy = 0.0;

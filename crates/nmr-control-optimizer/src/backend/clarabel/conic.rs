@@ -71,7 +71,7 @@ pub(super) fn run(
     t: Tuning,
 ) -> Result<Outcome, Error> {
     let p = rows.p;
-    let n = p.num_vars();
+    let n = p.num_columns();
     let me = p.e.nrows();
     let mx = rows.extra_rows();
     let ma = p.a.nrows();

@@ -14,7 +14,7 @@ impl ClarabelSolver {
         extra: usize,
         out: &mut Solution,
     ) {
-        let n = p.num_vars();
+        let n = p.num_columns();
         let (me, ma) = (p.e.nrows(), p.a.nrows());
         for i in 0..me {
             out.equality_multipliers[i] = -z[i];
@@ -40,7 +40,7 @@ impl ClarabelSolver {
     /// Active rows at out.x: equalities, then inequalities and bounds with a small slack or a clearly
     /// positive multiplier. Multipliers of inactive rows are set to zero.
     pub(super) fn active_set(&self, p: ProblemRef<'_>, s: &Settings, out: &mut Solution) {
-        let n = p.num_vars();
+        let n = p.num_columns();
         let tol = ACTIVE_TOLERANCE.max(s.feasibility_tolerance);
         let lmax = (0..p.a.nrows())
             .map(|i| out.inequality_multipliers[i])

@@ -165,7 +165,7 @@ impl ClarabelSolver {
         s: &Settings,
         out: &mut Solution,
     ) -> Result<(), Error> {
-        let n = p.num_vars();
+        let n = p.num_columns();
         let (me, ma) = (p.e.nrows(), p.a.nrows());
         out.reset(n, ma, me);
 
@@ -329,7 +329,7 @@ impl ClarabelSolver {
         t: Tuning,
         out: &mut Solution,
     ) -> Result<(), Error> {
-        let n = p.num_vars();
+        let n = p.num_columns();
         let (me, ma) = (p.e.nrows(), p.a.nrows());
         out.reset(n, ma, me);
         let eq_conflict = eq.is_some();

@@ -73,7 +73,7 @@ pub(super) fn face_solve(
     held: &[Held],
     rank_tol: f64,
 ) -> Option<(Col<f64>, Vec<f64>, f64)> {
-    let n = p.num_vars();
+    let n = p.num_columns();
     let k = held.len();
     let w = Mat::from_fn(k, n, |i, j| match held[i] {
         Held::Eq(r) => p.e[(r, j)],
@@ -144,7 +144,7 @@ pub(super) fn face_solve(
 /// Replaces out.x (and the multipliers) by the exact solution on the face Clarabel found, when that is a
 /// verified KKT point at least as good. See the module docs.
 pub(super) fn polish(p: ProblemRef<'_>, s: &Settings, out: &mut Solution) -> bool {
-    let n = p.num_vars();
+    let n = p.num_columns();
     let tol_act = 1e-6;
     let lmax = (0..p.a.nrows())
         .map(|i| out.inequality_multipliers[i])
@@ -303,7 +303,7 @@ pub(super) fn most_violated(p: ProblemRef<'_>, z: &Col<f64>, tol: f64) -> Option
             which = Some(Held::Ineq(i));
         }
     }
-    for j in 0..p.num_vars() {
+    for j in 0..p.num_columns() {
         if p.lower[j] - z[j] > worst {
             worst = p.lower[j] - z[j];
             which = Some(Held::Lower(j));

@@ -7,7 +7,7 @@ use crate::{ProblemRef, Solution};
 
 /// The number of rows in the nonnegative cone: inequalities and finite bounds.
 pub(super) fn cone_rows(p: ProblemRef<'_>) -> usize {
-    let n = p.num_vars();
+    let n = p.num_columns();
     p.a.nrows()
         + (0..n).filter(|&j| p.lower[j].is_finite()).count()
         + (0..n).filter(|&j| p.upper[j].is_finite()).count()
@@ -30,7 +30,7 @@ pub(super) fn row_slack(m: MatRef<'_, f64>, rhs: f64, i: usize, z: &Col<f64>) ->
 
 /// The stationarity residual ||C^T (C z - d) - A^T lambda - E^T mu - nu||_inf and the scale it is judged on.
 pub(super) fn stationarity(p: ProblemRef<'_>, out: &Solution) -> (f64, f64) {
-    let n = p.num_vars();
+    let n = p.num_columns();
     let mut r: Vec<f64> = vec![0.0; p.c.nrows()];
     for (i, ri) in r.iter_mut().enumerate() {
         *ri = -p.d[i];
@@ -74,7 +74,7 @@ pub(super) fn rhs_scale(p: ProblemRef<'_>) -> f64 {
     for i in 0..p.e.nrows() {
         reach(p.f[i], row_norm(p.e, i));
     }
-    for j in 0..p.num_vars() {
+    for j in 0..p.num_columns() {
         reach(p.lower[j], 1.0);
         reach(p.upper[j], 1.0);
     }

@@ -17,7 +17,7 @@ pub(super) fn equality_projection(p: ProblemRef<'_>, s: &Settings) -> Option<(Ve
     if me == 0 {
         return None;
     }
-    let n = p.num_vars();
+    let n = p.num_columns();
     if full_row_rank(p.e, s.rank_tolerance) {
         return None;
     }
