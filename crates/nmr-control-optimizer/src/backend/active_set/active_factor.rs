@@ -2,6 +2,7 @@
 //! active normals N (step 3 of the method), grown by Gram-Schmidt on an add and kept triangular by plane
 //! rotations on a drop; and the optimum on the active face that the factor gives.
 
+use super::constraints::ConstraintId;
 use super::tuning::NEGATIVE_MULTIPLIER;
 use super::{ActiveSetSolver, Coords};
 use crate::dense::rotations::givens;
@@ -29,7 +30,7 @@ impl ActiveSetSolver {
     /// In Goldfarb-Idnani terms J = R_e^{-1} [Q Q2] and dv = J^T n; only the q active columns Q are kept, so an
     /// add costs two triangular solves and O(n q) instead of forming R_e^{-1} and updating all n columns of
     /// J. A row's leading zeros (one arm of two, a bound) are skipped by the forward substitution.
-    pub(super) fn fill_dv(&mut self, id: usize) {
+    pub(super) fn fill_dv(&mut self, id: ConstraintId) {
         let n = self.n;
         if self.mv_id != Some(id) {
             self.fill_mv(id);
@@ -44,12 +45,12 @@ impl ActiveSetSolver {
 
     /// mv <- m = R_e^{-T} n_id. It depends on the constraint alone (R_e is fixed for a solve), so a constraint
     /// re-examined after drops reuses it.
-    pub(super) fn fill_mv(&mut self, id: usize) {
+    pub(super) fn fill_mv(&mut self, id: ConstraintId) {
         let (n, ma) = (self.n, self.ma);
-        if self.m_ready && id < ma {
-            // Row id of M = A R_e^{-1}.
+        if let Some(i) = self.ids().as_row(id).filter(|_| self.m_ready) {
+            // Row i of M = A R_e^{-1}.
             for (j, v) in self.mv[..n].iter_mut().enumerate() {
-                *v = self.ym[j * ma + id];
+                *v = self.ym[j * ma + i];
             }
             return;
         }
@@ -69,7 +70,7 @@ impl ActiveSetSolver {
 
     /// Appends constraint id to the factor (fill_dv must have been called for it, and it must be
     /// independent): the new basis column is zy / ||zy||, and R_act gains the column [dv[..q]; ||zy||].
-    pub(super) fn add_to_factor(&mut self, id: usize) {
+    pub(super) fn add_to_factor(&mut self, id: ConstraintId) {
         let n = self.n;
         let q = self.active.len();
         set_unit_column(&mut self.qm, q, &self.zy[..n], self.d2);
@@ -77,7 +78,7 @@ impl ActiveSetSolver {
         self.ra[q * n + q] = self.d2;
         self.ra_inv[q] = 1.0 / self.d2;
         self.active.push(id);
-        self.is_active[id] = true;
+        self.is_active[id.index()] = true;
         #[cfg(debug_assertions)]
         self.check_factor();
     }
@@ -94,7 +95,7 @@ impl ActiveSetSolver {
         let q = self.active.len();
         let id = self.active.remove(l);
         self.u.remove(l);
-        self.is_active[id] = false;
+        self.is_active[id.index()] = false;
         // Shift columns l+1..q of R_act left.
         for j in l..q - 1 {
             let (a, b) = self.ra.split_at_mut((j + 1) * n);
@@ -151,7 +152,7 @@ impl ActiveSetSolver {
     /// Gram-Schmidt into nb). This is the dependence test without R_e's distortion; it costs O(n q^2) and runs
     /// only when the test on the images has claimed a dependence that would decide the outcome. Uses tmp, tmp2,
     /// zv and nb; leaves dv, rv, zy and the factor alone.
-    pub(super) fn spans_normal(&mut self, id: usize) -> bool {
+    pub(super) fn spans_normal(&mut self, id: ConstraintId) -> bool {
         let n = self.n;
         let q = self.active.len();
         let mut w = std::mem::take(&mut self.tmp);

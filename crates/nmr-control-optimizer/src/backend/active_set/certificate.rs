@@ -3,6 +3,7 @@
 //! to the solution.
 
 use super::ActiveSetSolver;
+use super::constraints::ConstraintId;
 use super::tuning::{CERTIFICATE_MEMBER, CERTIFICATE_ROUNDING};
 use crate::Solution;
 use crate::dense::simd::norm2;
@@ -20,7 +21,7 @@ impl ActiveSetSolver {
     ///   cancellation leaves x that far off.
     /// - sp carries an error of about EPSILON (||n_p|| ||x|| + |b_p| + sum_j |r_j| (||n_j|| ||x|| + |rhs_j|))
     ///   from the combination's large coefficients at an ill-conditioned vertex.
-    pub(super) fn certificate_significant(&mut self, p: usize, sp: f64) -> bool {
+    pub(super) fn certificate_significant(&mut self, p: ConstraintId, sp: f64) -> bool {
         let xn = norm2(&self.x[..self.n]);
         let mut scale = self.normal_norm(p) * xn + self.rhs(p).abs();
         let mut sc = -self.rhs(p);
@@ -38,20 +39,21 @@ impl ActiveSetSolver {
     }
 
     /// Whether constraint id has been accepted as met on the current active set.
-    pub(super) fn is_accepted(&self, id: usize) -> bool {
+    pub(super) fn is_accepted(&self, id: ConstraintId) -> bool {
         self.accepted_at == self.iterations && self.accepted.contains(&id)
     }
 
     /// Fills out.conflicting for the violated constraint p whose normal is sum_j r_j n_j over the active set
     /// with r_j <= 0 for every active inequality (rv holds r).
-    pub(super) fn certificate(&self, p: usize, out: &mut Solution) {
+    pub(super) fn certificate(&self, p: ConstraintId, out: &mut Solution) {
         out.conflicting.clear();
-        out.conflicting.push(self.constraint_of(p));
+        let ids = self.ids();
+        out.conflicting.push(ids.kind(p));
         let q = self.active.len();
         let rmax = self.rv[..q].iter().fold(1.0f64, |m, v| m.max(v.abs()));
         for j in 0..q {
             if self.rv[j].abs() > CERTIFICATE_MEMBER * rmax {
-                out.conflicting.push(self.constraint_of(self.active[j]));
+                out.conflicting.push(ids.kind(self.active[j]));
             }
         }
     }

@@ -93,7 +93,7 @@ impl ActiveSetSolver {
             }
             assert!(
                 err <= factor_tol * mn,
-                "R_e^-T n - Q R_act e = {err} against ||m|| = {mn} for active {j} (constraint {id})"
+                "R_e^-T n - Q R_act e = {err} against ||m|| = {mn} for active {j} ({id:?})"
             );
         }
         self.check = w;
@@ -114,7 +114,7 @@ impl ActiveSetSolver {
                 }
                 assert!(
                     res / nn1 <= allowed,
-                    "active constraint {id} not tight: n . x - rhs = {}",
+                    "active constraint {id:?} not tight: n . x - rhs = {}",
                     r - rhs
                 );
             }

@@ -168,13 +168,16 @@ impl ActiveSetSolver {
                 self.drop_from_factor_keeping(l, true);
                 dv_current = true;
                 self.iterations += 1;
-                sp = if self.coords != Coords::X && p < self.ma {
+                sp = match self.ids().as_row(p) {
                     // (mv holds m_p: fill_dv(p) above.)
-                    dot(&self.mv[..n], &self.yv[..n]) - self.bp[p]
-                } else {
-                    self.sync_x();
-                    let b = self.rhs(p);
-                    self.ndot(p, &self.x) - b
+                    Some(i) if self.coords != Coords::X => {
+                        dot(&self.mv[..n], &self.yv[..n]) - self.bp[i]
+                    }
+                    _ => {
+                        self.sync_x();
+                        let b = self.rhs(p);
+                        self.ndot(p, &self.x) - b
+                    }
                 };
                 if sp >= 0.0 {
                     break;

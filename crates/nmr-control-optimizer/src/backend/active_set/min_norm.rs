@@ -3,6 +3,7 @@
 
 use super::ActiveSetSolver;
 use super::active_factor::set_unit_column;
+use super::constraints::ConstraintId;
 use super::pricing::residuals;
 use super::tuning::{BINDING_PREFILTER, BROKEN_COORDS, NEGLIGIBLE_MOVE, PASS_TOL};
 use crate::dense::simd::{dot, gemv_acc, gemv_t, norm2, orthogonalize};
@@ -16,7 +17,7 @@ impl ActiveSetSolver {
     /// with a zero multiplier at a degenerate optimum is dropped or kept by rounding (cold and warm solves
     /// differed so), and the minimum-norm point keeps it all the same.
     pub(super) fn binding_null_coords(&mut self) -> usize {
-        let (n, ma, tol) = (self.n, self.ma, self.feas_tol);
+        let (n, ma, tol, ids) = (self.n, self.ma, self.feas_tol, self.ids());
         let mut w = std::mem::take(&mut self.tmp);
         let mut kb = 0;
         for a in 0..self.active.len() {
@@ -26,27 +27,27 @@ impl ActiveSetSolver {
             // (A slack below 1e4 tol (1 + |b_i|) first, so that only candidates need their norm: a row with a
             // larger norm that binds is left to the polish's own check.)
             let s = self.ares[i];
-            if !self.is_active[i]
+            if !self.is_active[ids.row(i).index()]
                 && s <= BINDING_PREFILTER * tol * (1.0 + self.bvec[i].abs())
                 && s <= tol * (self.a_row_norm(i) + self.bvec[i].abs())
             {
-                self.add_null_coords(i, self.dep_tol, &mut kb, &mut w);
+                self.add_null_coords(ids.row(i), self.dep_tol, &mut kb, &mut w);
             }
         }
         for j in 0..n {
             let (xj, lo, hi) = (self.x[j], self.lo[j], self.hi[j]);
             // (An infinite bound never binds: inf <= inf would say it does.)
             if lo > f64::NEG_INFINITY
-                && !self.is_active[ma + j]
+                && !self.is_active[ids.lower(j).index()]
                 && xj - lo <= tol * (1.0 + lo.abs())
             {
-                self.add_null_coords(ma + j, self.dep_tol, &mut kb, &mut w);
+                self.add_null_coords(ids.lower(j), self.dep_tol, &mut kb, &mut w);
             }
             if hi < f64::INFINITY
-                && !self.is_active[ma + n + j]
+                && !self.is_active[ids.upper(j).index()]
                 && hi - xj <= tol * (1.0 + hi.abs())
             {
-                self.add_null_coords(ma + n + j, self.dep_tol, &mut kb, &mut w);
+                self.add_null_coords(ids.upper(j), self.dep_tol, &mut kb, &mut w);
             }
         }
         self.tmp = w;
@@ -83,7 +84,7 @@ impl ActiveSetSolver {
     /// nothing). Returns whether B grew. `w` (n) is scratch.
     pub(super) fn add_null_coords(
         &mut self,
-        id: usize,
+        id: ConstraintId,
         tol: f64,
         kb: &mut usize,
         w: &mut [f64],
@@ -140,19 +141,19 @@ impl ActiveSetSolver {
         while kb < k && self.project_once(kb) {
             // The projection broke an inactive constraint that binds at x (a zero multiplier at a degenerate
             // optimum, dropped or kept by rounding): its normal joins B, and the projection is tried again.
-            let (ma, mut grew) = (self.ma, false);
+            let (ma, ids, mut grew) = (self.ma, self.ids(), false);
             for i in 0..ma {
                 if self.row_broken(i) {
-                    grew |= self.add_null_coords(i, tol, &mut kb, &mut w);
+                    grew |= self.add_null_coords(ids.row(i), tol, &mut kb, &mut w);
                 }
             }
             for j in 0..n {
                 let (below, above) = self.bound_broken(j);
                 if below {
-                    grew |= self.add_null_coords(ma + j, tol, &mut kb, &mut w);
+                    grew |= self.add_null_coords(ids.lower(j), tol, &mut kb, &mut w);
                 }
                 if above {
-                    grew |= self.add_null_coords(ma + n + j, tol, &mut kb, &mut w);
+                    grew |= self.add_null_coords(ids.upper(j), tol, &mut kb, &mut w);
                 }
             }
             if !grew {

@@ -94,6 +94,7 @@ mod warm_start;
 mod workspace;
 
 use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
+use constraints::ConstraintId;
 
 /// Outcome of one run of the active-set iterations.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -168,7 +169,7 @@ pub struct ActiveSetSolver {
     /// fill_dv's m = R_e^{-T} n and remainder zy, with their norms.
     mv: Vec<f64>,
     /// The constraint mv belongs to (None after set-up).
-    mv_id: Option<usize>,
+    mv_id: Option<ConstraintId>,
     zy: Vec<f64>,
     d2: f64,
     dm: f64,
@@ -208,7 +209,7 @@ pub struct ActiveSetSolver {
     lo: Vec<f64>,
     hi: Vec<f64>,
     /// The active set (constraint ids), its multipliers, and membership flags (per id).
-    active: Vec<usize>,
+    active: Vec<ConstraintId>,
     u: Vec<f64>,
     is_active: Vec<bool>,
     /// Number of equalities at the head of the active set.
@@ -225,7 +226,7 @@ pub struct ActiveSetSolver {
     /// Least-squares compromise work: (me + n) x (n + 1).
     lsq: Vec<f64>,
     /// The previous solve's active set and its sizes.
-    warm: Vec<usize>,
+    warm: Vec<ConstraintId>,
     warm_dims: Option<(usize, usize, usize)>,
     iterations: usize,
     max_iterations: usize,
@@ -233,7 +234,7 @@ pub struct ActiveSetSolver {
     dep_tol: f64,
     /// Violated constraints accepted as met on the current active set, because their proof of infeasibility
     /// was within its own rounding error (`certificate_significant`); valid while `iterations == accepted_at`.
-    accepted: Vec<usize>,
+    accepted: Vec<ConstraintId>,
     accepted_at: usize,
     /// Whether x is the optimum on the active face, or was moved from it by steps that keep the active
     /// constraints tight (the invariant check tests them then).
@@ -331,20 +332,21 @@ impl ActiveSetSolver {
             let v = self.x[j];
             out.x[j] = if v.is_finite() { v } else { 0.0 };
         }
+        let ids = self.ids();
         for (k, &id) in self.active.iter().enumerate() {
             let uk = self.u[k];
-            match self.constraint_of(id) {
+            match ids.kind(id) {
                 Constraint::Inequality(i) => out.inequality_multipliers[i] = uk,
                 Constraint::Equality(i) => out.equality_multipliers[i] = uk,
                 Constraint::Lower(j) => out.bound_multipliers[j] = uk,
                 Constraint::Upper(j) => out.bound_multipliers[j] = -uk,
             }
-            out.active_set.push(self.constraint_of(id));
+            out.active_set.push(ids.kind(id));
         }
         out.objective = self.objective_at_x();
         self.warm.clear();
         for &id in &self.active {
-            if id < ma + 2 * n {
+            if !matches!(ids.kind(id), Constraint::Equality(_)) {
                 self.warm.push(id);
             }
         }

@@ -225,10 +225,9 @@ impl ActiveSetSolver {
         let mut rmax: f64 = 0.0;
         for j in 0..q {
             let id = self.active[j];
-            let r = if by_pass && id < ma {
-                -self.ares[id]
-            } else {
-                self.rhs(id) - self.ndot(id, &self.x)
+            let r = match self.ids().as_row(id) {
+                Some(i) if by_pass => -self.ares[i],
+                _ => self.rhs(id) - self.ndot(id, &self.x),
             };
             self.rv[j] = r;
             rmax = rmax.max(r.abs());

@@ -1,6 +1,7 @@
 //! Pricing: the scan of A x - b (or M y - b') and the bounds for the most violated constraint, by the
 //! scale-invariant violation test.
 
+use super::constraints::ConstraintId;
 use super::{ActiveSetSolver, Coords};
 use crate::dense::simd::gemv_acc;
 
@@ -33,7 +34,7 @@ impl ActiveSetSolver {
     }
 
     /// The most violated inactive inequality or bound at x that has not been accepted as met, or None.
-    pub(super) fn most_violated(&mut self) -> Option<(usize, f64)> {
+    pub(super) fn most_violated(&mut self) -> Option<(ConstraintId, f64)> {
         let best = self.scan_violations::<false>();
         match best {
             // (Rare: only after an insignificant certificate. The check stays out of the common scan,
@@ -44,8 +45,10 @@ impl ActiveSetSolver {
     }
 
     /// most_violated's scan, skipping the accepted constraints if SKIP_ACCEPTED.
-    pub(super) fn scan_violations<const SKIP_ACCEPTED: bool>(&mut self) -> Option<(usize, f64)> {
-        let (n, ma) = (self.n, self.ma);
+    pub(super) fn scan_violations<const SKIP_ACCEPTED: bool>(
+        &mut self,
+    ) -> Option<(ConstraintId, f64)> {
+        let (n, ma, ids) = (self.n, self.ma, self.ids());
         let mut best = None;
         let mut worst = 0.0;
         if self.coords != Coords::X {
@@ -76,15 +79,15 @@ impl ActiveSetSolver {
         }
         for i in 0..ma {
             let s = self.ares[i];
-            if s < 0.0 && !self.is_active[i] {
+            if s < 0.0 && !self.is_active[ids.row(i).index()] {
                 let nrm = self.a_row_norm(i);
                 if -s > self.feas_tol * (nrm + self.bvec[i].abs()) {
                     // -s / nrm > worst, tested as -s > worst nrm: a division only for a new worst row,
                     // not for every violated one (a dense scan finds dozens).
                     let nrm1 = if nrm > 0.0 { nrm } else { 1.0 };
-                    if -s > worst * nrm1 && (!SKIP_ACCEPTED || !self.is_accepted(i)) {
+                    if -s > worst * nrm1 && (!SKIP_ACCEPTED || !self.is_accepted(ids.row(i))) {
                         worst = -s / nrm1;
-                        best = Some((i, s));
+                        best = Some((ids.row(i), s));
                     }
                 }
             }
@@ -95,25 +98,25 @@ impl ActiveSetSolver {
         for j in 0..n {
             let xj = self.x[j];
             let lo = self.lo[j];
-            if lo > f64::NEG_INFINITY && !self.is_active[ma + j] {
+            if lo > f64::NEG_INFINITY && !self.is_active[ids.lower(j).index()] {
                 let s = xj - lo;
                 if -s > self.feas_tol * (1.0 + lo.abs())
                     && -s > worst
-                    && (!SKIP_ACCEPTED || !self.is_accepted(ma + j))
+                    && (!SKIP_ACCEPTED || !self.is_accepted(ids.lower(j)))
                 {
                     worst = -s;
-                    best = Some((ma + j, s));
+                    best = Some((ids.lower(j), s));
                 }
             }
             let hi = self.hi[j];
-            if hi < f64::INFINITY && !self.is_active[ma + n + j] {
+            if hi < f64::INFINITY && !self.is_active[ids.upper(j).index()] {
                 let s = hi - xj;
                 if -s > self.feas_tol * (1.0 + hi.abs())
                     && -s > worst
-                    && (!SKIP_ACCEPTED || !self.is_accepted(ma + n + j))
+                    && (!SKIP_ACCEPTED || !self.is_accepted(ids.upper(j)))
                 {
                     worst = -s;
-                    best = Some((ma + n + j, s));
+                    best = Some((ids.upper(j), s));
                 }
             }
         }
@@ -122,9 +125,9 @@ impl ActiveSetSolver {
 
     /// The inactive rows of A that the last scan found violated (its residuals are in ares).
     pub(super) fn count_violated(&mut self) -> usize {
-        let mut count = 0;
+        let (mut count, ids) = (0, self.ids());
         for i in 0..self.ma {
-            if !self.is_active[i] && self.row_broken(i) {
+            if !self.is_active[ids.row(i).index()] && self.row_broken(i) {
                 count += 1;
             }
         }

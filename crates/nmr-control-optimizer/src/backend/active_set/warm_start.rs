@@ -2,6 +2,7 @@
 //! consistency), then the previous solve's active set.
 
 use super::ActiveSetSolver;
+use crate::Constraint;
 use crate::Solution;
 use crate::dense::triangular::solve_upper;
 
@@ -10,10 +11,10 @@ impl ActiveSetSolver {
     /// is inconsistent with the earlier ones (then out.conflicting holds the certificate: that row and the
     /// equalities it combines).
     pub(super) fn build_active(&mut self, use_warm: bool, out: &mut Solution) -> bool {
-        let (n, ma, me) = (self.n, self.ma, self.me);
+        let (n, me, ids) = (self.n, self.me, self.ids());
         let mut bad = false;
         for i in 0..me {
-            let id = ma + 2 * n + i;
+            let id = ids.equality(i);
             self.fill_dv(id);
             let (mut dep, d2) = self.dv_dependent();
             // As in `iterate`: a dependence seen through R_e^{-T} is confirmed on the normals themselves.
@@ -28,7 +29,11 @@ impl ActiveSetSolver {
                 let mut comb = 0.0;
                 let mut scale = self.fvec[i].abs() + self.enorm[i];
                 for j in 0..q {
-                    let fj = self.fvec[self.active[j] - ma - 2 * n];
+                    // (Only equalities are active yet.)
+                    let Constraint::Equality(e) = ids.kind(self.active[j]) else {
+                        unreachable!("an inequality before the equalities")
+                    };
+                    let fj = self.fvec[e];
                     comb += self.rv[j] * fj;
                     scale += (self.rv[j] * fj).abs();
                 }
@@ -47,13 +52,15 @@ impl ActiveSetSolver {
         if use_warm {
             for w in 0..self.warm.len() {
                 let id = self.warm[w];
-                if id >= ma + 2 * n || self.is_active[id] {
-                    continue;
-                }
-                if id >= ma && id < ma + n && self.lo[id - ma] == f64::NEG_INFINITY {
-                    continue;
-                }
-                if id >= ma + n && self.hi[id - ma - n] == f64::INFINITY {
+                // (An equality is never kept in the warm start; a bound may have become infinite.)
+                let skip = self.is_active[id.index()]
+                    || match ids.kind(id) {
+                        Constraint::Inequality(_) => false,
+                        Constraint::Lower(j) => self.lo[j] == f64::NEG_INFINITY,
+                        Constraint::Upper(j) => self.hi[j] == f64::INFINITY,
+                        Constraint::Equality(_) => true,
+                    };
+                if skip {
                     continue;
                 }
                 if self.active.len() >= n {

@@ -148,7 +148,7 @@ impl ActiveSetSolver {
         self.has_bounds = self.lo[..n].iter().any(|&v| v > f64::NEG_INFINITY)
             || self.hi[..n].iter().any(|&v| v < f64::INFINITY);
         self.y_eligible = n >= Y_MIN_N && !self.has_bounds;
-        let nid = ma + 2 * n + me;
+        let nid = self.ids().count(me);
         if self.is_active.len() != nid {
             self.is_active.resize(nid, false);
         }
