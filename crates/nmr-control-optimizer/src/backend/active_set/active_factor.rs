@@ -47,10 +47,14 @@ impl ActiveSetSolver {
     /// re-examined after drops reuses it.
     pub(super) fn fill_mv(&mut self, id: ConstraintId) {
         let (n, ma) = (self.n, self.ma);
-        if let Some(i) = self.ids().as_row(id).filter(|_| self.m_ready) {
+        if let Some(i) = self
+            .ids()
+            .as_row(id)
+            .filter(|_| self.transformed.images_ready)
+        {
             // Row i of M = A R_e^{-1}.
             for (j, v) in self.mv[..n].iter_mut().enumerate() {
-                *v = self.ym[j * ma + i];
+                *v = self.transformed.ym[j * ma + i];
             }
             return;
         }
@@ -177,14 +181,14 @@ impl ActiveSetSolver {
     pub(super) fn solve_eqp(&mut self) {
         let n = self.n;
         let q = self.active.len();
-        if self.coords == Coords::YAhead {
-            self.coords = Coords::Y;
+        if self.transformed.coords == Coords::YAhead {
+            self.transformed.coords = Coords::Y;
         }
         self.x_on_face = true;
         if q == 0 {
             self.x[..n].copy_from_slice(&self.xunc[..n]);
-            if self.y_eligible {
-                self.yv[..n].fill(0.0);
+            if self.transformed.eligible {
+                self.transformed.yv[..n].fill(0.0);
             }
             return;
         }
@@ -194,7 +198,7 @@ impl ActiveSetSolver {
             self.rv[j] = b - self.ndot(id, &self.xunc);
         }
         // x = xunc + R_e^{-1} Q R_act^{-T} rv; y (for `enter_y_space`) is Q R_act^{-T} rv.
-        self.face_step(self.y_eligible);
+        self.face_step(self.transformed.eligible);
         for ((x, xu), wi) in self.x[..n]
             .iter_mut()
             .zip(&self.xunc[..n])
@@ -215,7 +219,7 @@ impl ActiveSetSolver {
         w.fill(0.0);
         gemv_acc(&self.qm, n, q, 1.0, &self.rv[..q], w);
         if keep_y {
-            self.yv[..n].copy_from_slice(w);
+            self.transformed.yv[..n].copy_from_slice(w);
         }
         solve_upper(&self.re, n, n, &self.re_inv[..n], w);
         solve_upper(&self.ra, n, q, &self.ra_inv[..q], &mut self.rv);

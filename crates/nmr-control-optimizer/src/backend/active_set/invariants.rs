@@ -40,7 +40,7 @@ impl ActiveSetSolver {
             && finite(&self.erow[..me * n])
             && finite(&self.fvec[..me])
             && finite(&self.re[..n * n])
-            && finite(&self.g[..n]))
+            && finite(&self.objective.g[..n]))
         {
             return;
         }
@@ -97,7 +97,7 @@ impl ActiveSetSolver {
             );
         }
         self.check = w;
-        if self.x_on_face && self.coords != Coords::YAhead {
+        if self.x_on_face && self.transformed.coords != Coords::YAhead {
             let scale_x = norm2(&self.x[..n]) + norm2(&self.xunc[..n]);
             for &id in &self.active {
                 let (r, rhs) = (self.ndot(id, &self.x), self.rhs(id));

@@ -2,6 +2,7 @@
 //! dropping the active ones whose multipliers would turn negative, until none is violated, infeasibility is
 //! proven, or the iteration limit is reached.
 
+use super::pricing::AScan;
 use super::tuning::{IMAGE_ROUNDING, NEGLIGIBLE_MOVE, STEPS_WITHOUT_REFRESH, Y_VIOLATED_DIV};
 use super::{ActiveSetSolver, Coords, Outcome};
 use crate::Solution;
@@ -37,21 +38,21 @@ impl ActiveSetSolver {
             let found = self.most_violated();
             if first_scan {
                 first_scan = false;
-                if self.y_eligible
+                if self.transformed.eligible
                     && found.is_some()
-                    && !self.a_nonfinite
+                    && self.a_scan != AScan::NonFinite
                     && self.count_violated() * Y_VIOLATED_DIV >= self.ma
                 {
                     self.enter_y_space();
                 }
             }
             let Some((p, mut sp)) = found else {
-                if self.coords != Coords::X {
+                if self.transformed.coords != Coords::X {
                     // The scan in y priced M y - b', whose rounding R_e's conditioning amplifies (1e5 and more
                     // with a Tikhonov term): the verdict is taken on A x - b, in x, where the iterations go on
                     // if a row is still violated there.
                     self.sync_x();
-                    self.coords = Coords::X;
+                    self.transformed.coords = Coords::X;
                     continue;
                 }
                 if self.iterations - refreshed_at <= STEPS_WITHOUT_REFRESH {
@@ -149,9 +150,9 @@ impl ActiveSetSolver {
                     self.iterations += 1;
                     continue;
                 }
-                if self.coords != Coords::X {
-                    axpy(t, &self.zy[..n], &mut self.yv[..n]);
-                    self.coords = Coords::YAhead;
+                if self.transformed.coords != Coords::X {
+                    axpy(t, &self.zy[..n], &mut self.transformed.yv[..n]);
+                    self.transformed.coords = Coords::YAhead;
                 } else {
                     // The primal step direction z = R_e^{-1} zy.
                     self.zv[..n].copy_from_slice(&self.zy[..n]);
@@ -170,8 +171,8 @@ impl ActiveSetSolver {
                 self.iterations += 1;
                 sp = match self.ids().as_row(p) {
                     // (mv holds m_p: fill_dv(p) above.)
-                    Some(i) if self.coords != Coords::X => {
-                        dot(&self.mv[..n], &self.yv[..n]) - self.bp[i]
+                    Some(i) if self.transformed.coords != Coords::X => {
+                        dot(&self.mv[..n], &self.transformed.yv[..n]) - self.transformed.bp[i]
                     }
                     _ => {
                         self.sync_x();
@@ -185,7 +186,7 @@ impl ActiveSetSolver {
             }
         };
         self.sync_x();
-        self.coords = Coords::X;
+        self.transformed.coords = Coords::X;
         outcome
     }
 }

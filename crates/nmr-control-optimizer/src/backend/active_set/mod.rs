@@ -95,6 +95,10 @@ mod workspace;
 
 use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
 use constraints::ConstraintId;
+use objective::ObjectiveFactor;
+use pricing::AScan;
+use transformed::Transformed;
+use warm_start::WarmStart;
 
 /// Outcome of one run of the active-set iterations.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -125,11 +129,12 @@ pub struct ActiveSetSolver {
     ma: usize,
     me: usize,
     mc: usize,
-    /// [C | d] then its QR (still [C | d] after the Gram path), mc x (n+1) column-major.
-    qr: Vec<f64>,
-    /// R of C (n x n, column-major), and its largest diagonal entry.
-    r: Vec<f64>,
-    r_max: f64,
+    /// The objective's factor R, g (step 1) and its scratch.
+    objective: ObjectiveFactor,
+    /// The iterations in transformed coordinates (end of step 3).
+    transformed: Transformed,
+    /// The previous solve's active set (step 5).
+    warm: WarmStart,
     /// Scratch (n x n, column-major): R^T and its reflections in `null_basis`, the Gram-Schmidt basis of the
     /// active normals in `spans_normal`.
     nb: Vec<f64>,
@@ -138,27 +143,8 @@ pub struct ActiveSetSolver {
     vnull: Vec<f64>,
     k_null: usize,
     wb: Vec<f64>,
-    /// Whether R and g came from the Cholesky factor of [C | d]'s Gram matrix (`gram_cholesky`; qr then still
-    /// holds [C | d]) rather than from a QR, and the objective's residual C x - d (mc) on that path.
-    gram: bool,
-    cres: Vec<f64>,
-    /// The squared residual of the objective that no z reduces (||d||^2 - ||g||^2).
-    rss: f64,
-    /// The rows of R and g that can be non-zero are the first r_rows (the rest are zero).
-    r_rows: usize,
-    /// Whether this solve's first pricing scan has checked A x - b for non-finite entries, and found one.
-    a_checked: bool,
-    a_nonfinite: bool,
-    /// Row supports of C, and the scratch of the row-by-row QR (R row-major, one row, R's row spans, rows
-    /// already placed).
-    row_first: Vec<usize>,
-    row_last: Vec<usize>,
-    rr: Vec<f64>,
-    qr_row: Vec<f64>,
-    rend: Vec<usize>,
-    placed: Vec<bool>,
-    /// g = (Q^T d)_{1..n}.
-    g: Vec<f64>,
+    /// What this solve's first pricing scan found in A x - b.
+    a_scan: AScan,
     /// The factor of H: R, or R_e with the Tikhonov term; and the reciprocals of its diagonal, so that its
     /// triangular solves (several per iteration) multiply instead of dividing.
     re: Vec<f64>,
@@ -189,17 +175,6 @@ pub struct ActiveSetSolver {
     /// since, by a scan in y or the polish's candidate), for the answer's check (`verify`).
     scan_x: Vec<f64>,
     scan_x_valid: bool,
-    /// The iterations in transformed coordinates (`enter_y_space`): the images M = A R_e^{-1} of A's rows
-    /// (ma x n, column-major; `m_ready` once computed in a solve), b' = b - A x_unc, and the point
-    /// y = R_e (x - x_unc), so that A x - b = M y - b' and a step moves y along the remainder zy itself.
-    /// `coords`: which of x and y the iterations run on; `y_eligible`: the problem
-    /// qualifies (at least Y_MIN_N variables, no finite bounds, whose scan needs x).
-    ym: Vec<f64>,
-    bp: Vec<f64>,
-    yv: Vec<f64>,
-    m_ready: bool,
-    coords: Coords,
-    y_eligible: bool,
     /// Whether any variable has a finite bound (else the scan skips them).
     has_bounds: bool,
     /// E row-major (me x n), f (possibly replaced by a least-squares compromise), row norms.
@@ -225,9 +200,6 @@ pub struct ActiveSetSolver {
     tmp2: Vec<f64>,
     /// Least-squares compromise work: (me + n) x (n + 1).
     lsq: Vec<f64>,
-    /// The previous solve's active set and its sizes.
-    warm: Vec<ConstraintId>,
-    warm_dims: Option<(usize, usize, usize)>,
     iterations: usize,
     max_iterations: usize,
     feas_tol: f64,
@@ -252,8 +224,8 @@ impl ActiveSetSolver {
 
     /// Forgets the warm start.
     pub fn forget_warm_start(&mut self) {
-        self.warm.clear();
-        self.warm_dims = None;
+        self.warm.ids.clear();
+        self.warm.dims = None;
     }
 
     /// Solves a problem. Checks its shapes and bounds first; non-finite data in C, d, A, b, E or f is detected
@@ -270,15 +242,14 @@ impl ActiveSetSolver {
         if !self.factors_finite() {
             p.validate()?;
         }
-        self.a_checked = false;
-        self.a_nonfinite = false;
+        self.a_scan = AScan::NotYet;
         self.scan_x_valid = false;
         let (n, ma, me) = (self.n, self.ma, self.me);
         out.reset(n, ma, me);
         self.iterations = 0;
         self.accepted.clear();
         let dims = (n, ma, me);
-        let use_warm = s.warm_start && self.warm_dims == Some(dims) && !self.warm.is_empty();
+        let use_warm = s.warm_start && self.warm.dims == Some(dims) && !self.warm.ids.is_empty();
         let (mut outcome, eq_bad) = self.run(rank_def, use_warm, out);
         let mut eq_contradiction = false;
         if eq_bad {
@@ -292,7 +263,7 @@ impl ActiveSetSolver {
             }
         }
         // (A run that never priced, after an equality contradiction, has not looked at A.)
-        if self.a_nonfinite || (!self.a_checked && self.ma > 0) {
+        if self.a_scan == AScan::NonFinite || (self.a_scan == AScan::NotYet && self.ma > 0) {
             p.validate()?;
         }
         out.iterations = self.iterations;
@@ -306,8 +277,8 @@ impl ActiveSetSolver {
                 out.x.fill(0.0);
                 self.x[..n].fill(0.0);
                 out.objective = self.objective_at_x();
-                self.warm.clear();
-                self.warm_dims = None;
+                self.warm.ids.clear();
+                self.warm.dims = None;
                 return Ok(());
             }
             Outcome::IterationLimit => out.status = Status::IterationLimit,
@@ -316,8 +287,8 @@ impl ActiveSetSolver {
                 out.x.fill(0.0);
                 self.x[..n].fill(0.0);
                 out.objective = self.objective_at_x();
-                self.warm.clear();
-                self.warm_dims = None;
+                self.warm.ids.clear();
+                self.warm.dims = None;
                 return Ok(());
             }
             Outcome::Optimal => {
@@ -344,13 +315,13 @@ impl ActiveSetSolver {
             out.active_set.push(ids.kind(id));
         }
         out.objective = self.objective_at_x();
-        self.warm.clear();
+        self.warm.ids.clear();
         for &id in &self.active {
             if !matches!(ids.kind(id), Constraint::Equality(_)) {
-                self.warm.push(id);
+                self.warm.ids.push(id);
             }
         }
-        self.warm_dims = Some(dims);
+        self.warm.dims = Some(dims);
         Ok(())
     }
 }

@@ -94,17 +94,23 @@ impl ActiveSetSolver {
     pub(super) fn unconstrained(&mut self, rank_def: bool) {
         let n = self.n;
         if !rank_def {
-            self.xunc[..n].copy_from_slice(&self.g[..n]);
+            self.xunc[..n].copy_from_slice(&self.objective.g[..n]);
             // (Full rank: R_e is R.)
             solve_upper(&self.re, n, n, &self.re_inv[..n], &mut self.xunc);
             return;
         }
         // t = g - R zk
-        self.tmp[..n].copy_from_slice(&self.g[..n]);
-        upper_times_acc(&self.r, n, -1.0, &self.zk[..n], &mut self.tmp[..n]);
+        self.tmp[..n].copy_from_slice(&self.objective.g[..n]);
+        upper_times_acc(
+            &self.objective.r,
+            n,
+            -1.0,
+            &self.zk[..n],
+            &mut self.tmp[..n],
+        );
         // v = R^T t
         for j in 0..n {
-            self.tmp2[j] = dot(&self.r[j * n..j * n + j + 1], &self.tmp[..j + 1]);
+            self.tmp2[j] = dot(&self.objective.r[j * n..j * n + j + 1], &self.tmp[..j + 1]);
         }
         solve_upper_transpose(&self.re, n, n, &self.re_inv[..n], &mut self.tmp2);
         solve_upper(&self.re, n, n, &self.re_inv[..n], &mut self.tmp2);
@@ -123,14 +129,14 @@ impl ActiveSetSolver {
             for i in 0..n {
                 let (mut a, mut b) = (0.0, 0.0);
                 for j in i..n {
-                    let rij = self.r[j * n + i];
+                    let rij = self.objective.r[j * n + i];
                     a += rij * (self.x[j] - self.zk[j]);
                     b += rij * self.x[j];
                 }
                 num += a * a;
                 rx += b * b;
             }
-            return (num.sqrt(), rx.sqrt().max(norm2(&self.g[..n])));
+            return (num.sqrt(), rx.sqrt().max(norm2(&self.objective.g[..n])));
         }
         // Long rows: by contiguous column updates, far cheaper than a walk with stride n. (zv and tmp2 are
         // free here: after the iterations, and in the polish's
@@ -139,12 +145,18 @@ impl ActiveSetSolver {
             *d = x - z;
         }
         self.tmp2[..n].fill(0.0);
-        upper_times_acc(&self.r, n, 1.0, &self.zv[..n], &mut self.tmp2[..n]);
+        upper_times_acc(
+            &self.objective.r,
+            n,
+            1.0,
+            &self.zv[..n],
+            &mut self.tmp2[..n],
+        );
         let num = norm2(&self.tmp2[..n]);
         self.tmp2[..n].fill(0.0);
-        upper_times_acc(&self.r, n, 1.0, &self.x[..n], &mut self.tmp2[..n]);
+        upper_times_acc(&self.objective.r, n, 1.0, &self.x[..n], &mut self.tmp2[..n]);
         let rx = norm2(&self.tmp2[..n]);
-        (num, rx.max(norm2(&self.g[..n])))
+        (num, rx.max(norm2(&self.objective.g[..n])))
     }
 
     /// Pass 1 as one step on the active face, when that step is the whole pass and the last: taken (x and u
@@ -167,7 +179,7 @@ impl ActiveSetSolver {
         // h = R_e^{-T} eps V (V^T x).
         gemv_t(&self.vnull, n, k, &self.x[..n], &mut self.tmp2[..k]);
         self.zv[..n].fill(0.0);
-        let eps = tikhonov_eps(self.r_max);
+        let eps = tikhonov_eps(self.objective.r_max);
         gemv_acc(&self.vnull, n, k, eps, &self.tmp2[..k], &mut self.zv[..n]);
         solve_upper_transpose(&self.re, n, n, &self.re_inv[..n], &mut self.zv);
         // c = Q^T h, h - Q c, then dx = R_e^{-1} (h - Q c) and -du = R_act^{-1} c.
@@ -252,18 +264,24 @@ impl ActiveSetSolver {
     #[inline(never)]
     pub(super) fn null_basis(&mut self) -> usize {
         let (n, mc) = (self.n, self.mc);
-        let tol_r = self.dep_tol * self.r_max;
+        let tol_r = self.dep_tol * self.objective.r_max;
         if mc < n {
             // (R's rows from mc on are zero.)
             let (coef, scratch) = self.tmp.split_at_mut(n);
-            if let Some(k) =
-                null_space_trapezoid(&self.r, n, mc, tol_r, &mut self.vnull, coef, scratch)
-            {
+            if let Some(k) = null_space_trapezoid(
+                &self.objective.r,
+                n,
+                mc,
+                tol_r,
+                &mut self.vnull,
+                coef,
+                scratch,
+            ) {
                 return k;
             }
         }
         null_space_upper(
-            &self.r,
+            &self.objective.r,
             self.n,
             tol_r,
             &mut self.nb,

@@ -5,6 +5,19 @@ use super::constraints::ConstraintId;
 use super::{ActiveSetSolver, Coords};
 use crate::dense::simd::gemv_acc;
 
+/// What the first pricing scan of a solve found in A x - b: a non-finite entry of A or b (or an x spoiled
+/// by one) makes its residual non-finite, and the exact entry is then found by `validate`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(super) enum AScan {
+    /// No scan yet in this solve (a run that never priced, after an equality contradiction).
+    #[default]
+    NotYet,
+    /// Every residual finite.
+    Finite,
+    /// Some residual not finite.
+    NonFinite,
+}
+
 /// out = A z - b for the column-major A (b.len() rows, z.len() columns), by columns four per sweep: contiguous,
 /// vectorisable updates instead of one short dot per row.
 #[inline]
@@ -51,11 +64,11 @@ impl ActiveSetSolver {
         let (n, ma, ids) = (self.n, self.ma, self.ids());
         let mut best = None;
         let mut worst = 0.0;
-        if self.coords != Coords::X {
+        if self.transformed.coords != Coords::X {
             residuals(
-                &self.ym[..ma * n],
-                &self.bp[..ma],
-                &self.yv[..n],
+                &self.transformed.ym[..ma * n],
+                &self.transformed.bp[..ma],
+                &self.transformed.yv[..n],
                 &mut self.ares[..ma],
             );
             self.scan_x_valid = false;
@@ -70,12 +83,15 @@ impl ActiveSetSolver {
             self.scan_x_valid = true;
         }
         let ares = &self.ares[..ma];
-        if !self.a_checked {
+        if self.a_scan == AScan::NotYet {
             // A non-finite entry of A or b (or an x spoiled by one through a warm-started row) makes its
             // residual non-finite: inf * 0 is NaN, and NaN and inf propagate. The exact entry is found
             // afterwards by validate().
-            self.a_checked = true;
-            self.a_nonfinite = !ares.iter().fold(0.0, |acc, r| acc + r * 0.0).eq(&0.0);
+            self.a_scan = if ares.iter().fold(0.0, |acc, r| acc + r * 0.0) == 0.0 {
+                AScan::Finite
+            } else {
+                AScan::NonFinite
+            };
         }
         for i in 0..ma {
             let s = self.ares[i];

@@ -38,14 +38,20 @@ fn transformed_coordinates_are_taken_when_they_pay() {
     for (n, c_rows) in [(24, 30), (40, 40), (40, 25)] {
         let p = dense(n, c_rows, n as u64);
         let (s, y) = solve(&p);
-        assert!(s.m_ready, "n={n}: the images M were not formed");
-        assert_eq!(s.coords, Coords::X, "n={n}: left in y");
+        assert!(
+            s.transformed.images_ready,
+            "n={n}: the images M were not formed"
+        );
+        assert_eq!(s.transformed.coords, Coords::X, "n={n}: left in y");
         assert_eq!(y.status, Status::Optimal);
         assert!(y.iterations > n / 2, "n={n}: {} iterations", y.iterations);
         let lower = Col::from_fn(n, |j| if j == 1 { -1e300 } else { f64::NEG_INFINITY });
         let bounded = p.clone().with_bounds(lower, Col::full(n, f64::INFINITY));
         let (s, x) = solve(&bounded);
-        assert!(!s.m_ready, "n={n}: bounds keep the iterations in x");
+        assert!(
+            !s.transformed.images_ready,
+            "n={n}: bounds keep the iterations in x"
+        );
         assert_eq!(x.status, Status::Optimal);
         let dx = (0..n).map(|j| (x.x[j] - y.x[j]).abs()).fold(0.0, f64::max);
         let tol = if c_rows >= n { 1e-11 } else { 1e-7 };
@@ -56,11 +62,17 @@ fn transformed_coordinates_are_taken_when_they_pay() {
         let mut out = Solution::default();
         s.solve(p.as_ref(), &Settings::default(), &mut out).unwrap();
         s.solve(p.as_ref(), &Settings::default(), &mut out).unwrap();
-        assert!(!s.m_ready, "n={n}: a warm re-solve formed M");
+        assert!(
+            !s.transformed.images_ready,
+            "n={n}: a warm re-solve formed M"
+        );
     }
     let p = dense(12, 12, 3);
     let (s, out) = solve(&p);
-    assert!(!s.m_ready && out.iterations > 3, "n=12 is below Y_MIN_N");
+    assert!(
+        !s.transformed.images_ready && out.iterations > 3,
+        "n=12 is below Y_MIN_N"
+    );
 }
 
 /// The tests run with debug assertions, so every add and drop of every solve they make checks the active

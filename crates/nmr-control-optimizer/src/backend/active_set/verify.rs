@@ -31,7 +31,7 @@ impl ActiveSetSolver {
             return false;
         }
         // (Not r_max: its max skips a NaN. Written so that a NaN fails.)
-        if !(0..n).all(|j| norm2(&self.r[j * n..j * n + j + 1]) <= 0.5 * SAFE_MAX) {
+        if !(0..n).all(|j| norm2(&self.objective.r[j * n..j * n + j + 1]) <= 0.5 * SAFE_MAX) {
             return false;
         }
         // Bit for bit the scan's x: a NaN in either fails.

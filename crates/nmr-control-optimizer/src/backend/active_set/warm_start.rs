@@ -2,9 +2,17 @@
 //! consistency), then the previous solve's active set.
 
 use super::ActiveSetSolver;
+use super::constraints::ConstraintId;
 use crate::Constraint;
 use crate::Solution;
 use crate::dense::triangular::solve_upper;
+
+/// The previous solve's active set (equalities left out) and the sizes (n, ma, me) it belongs to.
+#[derive(Debug, Default)]
+pub(super) struct WarmStart {
+    pub(super) ids: Vec<ConstraintId>,
+    pub(super) dims: Option<(usize, usize, usize)>,
+}
 
 impl ActiveSetSolver {
     /// Adds the equalities and the warm constraints to an empty factor. Returns whether a dependent equality
@@ -50,8 +58,8 @@ impl ActiveSetSolver {
         }
         self.q_eq = self.active.len();
         if use_warm {
-            for w in 0..self.warm.len() {
-                let id = self.warm[w];
+            for w in 0..self.warm.ids.len() {
+                let id = self.warm.ids[w];
                 // (An equality is never kept in the warm start; a bound may have become infinite.)
                 let skip = self.is_active[id.index()]
                     || match ids.kind(id) {

@@ -30,24 +30,24 @@ impl ActiveSetSolver {
         self.max_iterations = s.max_iterations;
         self.feas_tol = s.feasibility_tolerance;
         self.dep_tol = s.rank_tolerance;
-        grow(&mut self.qr, mc * (n + 1));
-        copy_mat(&mut self.qr[..mc * n], p.c);
-        copy_col(&mut self.qr[mc * n..mc * (n + 1)], p.d);
-        grow(&mut self.r, n * n);
-        grow(&mut self.g, n);
-        grow(&mut self.cres, mc);
+        grow(&mut self.objective.qr, mc * (n + 1));
+        copy_mat(&mut self.objective.qr[..mc * n], p.c);
+        copy_col(&mut self.objective.qr[mc * n..mc * (n + 1)], p.d);
+        grow(&mut self.objective.r, n * n);
+        grow(&mut self.objective.g, n);
+        grow(&mut self.objective.cres, mc);
         // The scratch of every way of factoring C (the rotations' and the regularisation's included), grown
         // whichever one this solve takes: a later solve of the same sizes may take another, and must not
         // allocate.
-        grow(&mut self.rr, n * n);
-        grow(&mut self.qr_row, n);
-        if self.rend.len() < n {
-            self.rend.resize(n, 0);
+        grow(&mut self.objective.rr, n * n);
+        grow(&mut self.objective.qr_row, n);
+        if self.objective.rend.len() < n {
+            self.objective.rend.resize(n, 0);
         }
-        if self.row_first.len() < mc {
-            self.row_first.resize(mc, 0);
-            self.row_last.resize(mc, 0);
-            self.placed.resize(mc, false);
+        if self.objective.row_first.len() < mc {
+            self.objective.row_first.resize(mc, 0);
+            self.objective.row_last.resize(mc, 0);
+            self.objective.placed.resize(mc, false);
         }
         self.factor_objective();
         // The scale of R is its largest column norm (= C's largest column norm), not its largest diagonal
@@ -57,14 +57,14 @@ impl ActiveSetSolver {
         let mut rmax: f64 = 0.0;
         let mut rmin = f64::INFINITY;
         for j in 0..n {
-            rmax = rmax.max(norm2(&self.r[j * n..j * n + j + 1]));
-            rmin = rmin.min(self.r[j * n + j].abs());
+            rmax = rmax.max(norm2(&self.objective.r[j * n..j * n + j + 1]));
+            rmin = rmin.min(self.objective.r[j * n + j].abs());
         }
         let rank_def = n > 0 && (rmax == 0.0 || rmin <= s.rank_tolerance * rmax);
-        self.r_max = rmax;
+        self.objective.r_max = rmax;
         let eps = tikhonov_eps(rmax);
         grow(&mut self.re, n * n);
-        self.re.copy_from_slice(&self.r);
+        self.re.copy_from_slice(&self.objective.r);
         grow(&mut self.tmp, n.max(me) + n + 1);
         grow(&mut self.tmp2, n + 1);
         for v in [
@@ -99,11 +99,11 @@ impl ActiveSetSolver {
                     k,
                     eps.sqrt(),
                     &mut self.nb,
-                    &mut self.rr,
+                    &mut self.objective.rr,
                     &mut self.tmp2,
                 );
             } else {
-                add_tikhonov(&mut self.re, n, eps, &mut self.nb, &mut self.rr);
+                add_tikhonov(&mut self.re, n, eps, &mut self.nb, &mut self.objective.rr);
             }
         }
         grow(&mut self.re_inv, n);
@@ -118,13 +118,13 @@ impl ActiveSetSolver {
         grow(&mut self.ares, ma);
         grow(&mut self.scan_x, n);
         self.scan_x_valid = false;
-        grow(&mut self.ym, ma * n);
-        grow(&mut self.bp, ma);
-        grow(&mut self.yv, n.max(1));
+        grow(&mut self.transformed.ym, ma * n);
+        grow(&mut self.transformed.bp, ma);
+        grow(&mut self.transformed.yv, n.max(1));
         #[cfg(debug_assertions)]
         grow(&mut self.check, 2 * n.max(1));
-        self.m_ready = false;
-        self.coords = Coords::X;
+        self.transformed.images_ready = false;
+        self.transformed.coords = Coords::X;
         copy_mat(&mut self.acol, p.a);
         copy_col(&mut self.bvec, p.b);
         self.anorm.fill(-1.0);
@@ -147,7 +147,7 @@ impl ActiveSetSolver {
         copy_col(&mut self.hi, p.upper);
         self.has_bounds = self.lo[..n].iter().any(|&v| v > f64::NEG_INFINITY)
             || self.hi[..n].iter().any(|&v| v < f64::INFINITY);
-        self.y_eligible = n >= Y_MIN_N && !self.has_bounds;
+        self.transformed.eligible = n >= Y_MIN_N && !self.has_bounds;
         let nid = self.ids().count(me);
         if self.is_active.len() != nid {
             self.is_active.resize(nid, false);
@@ -164,8 +164,8 @@ impl ActiveSetSolver {
         if self.accepted.capacity() < nid {
             self.accepted.reserve(nid - self.accepted.len());
         }
-        if self.warm.capacity() < n + 1 {
-            self.warm.reserve(n + 1 - self.warm.len());
+        if self.warm.ids.capacity() < n + 1 {
+            self.warm.ids.reserve(n + 1 - self.warm.ids.len());
         }
         (rank_def, eps)
     }
@@ -174,13 +174,13 @@ impl ActiveSetSolver {
     /// the residual through the QR (NaN and inf propagate through its sums and products), one of E a row norm.
     pub(super) fn factors_finite(&self) -> bool {
         let (n, me) = (self.n, self.me);
-        let mut acc = self.rss * 0.0;
+        let mut acc = self.objective.rss * 0.0;
         for j in 0..n {
-            acc += self.r[j * n..j * n + j + 1]
+            acc += self.objective.r[j * n..j * n + j + 1]
                 .iter()
                 .fold(0.0, |a, v| a + v * 0.0);
         }
-        acc += self.g[..n].iter().fold(0.0, |a, v| a + v * 0.0);
+        acc += self.objective.g[..n].iter().fold(0.0, |a, v| a + v * 0.0);
         acc += self.enorm[..me].iter().fold(0.0, |a, v| a + v * 0.0);
         acc += self.fvec[..me].iter().fold(0.0, |a, v| a + v * 0.0);
         acc == 0.0
