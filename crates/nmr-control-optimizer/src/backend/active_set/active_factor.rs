@@ -2,6 +2,7 @@
 //! active normals N (step 3 of the method), grown by Gram-Schmidt on an add and kept triangular by plane
 //! rotations on a drop; and the optimum on the active face that the factor gives.
 
+use super::constraints::ConstraintId;
 use super::tuning::NEGATIVE_MULTIPLIER;
 use super::{ActiveSetSolver, Coords};
 use crate::dense::rotations::givens;
@@ -29,7 +30,7 @@ impl ActiveSetSolver {
     /// In Goldfarb-Idnani terms J = R_e^{-1} [Q Q2] and dv = J^T n; only the q active columns Q are kept, so an
     /// add costs two triangular solves and O(n q) instead of forming R_e^{-1} and updating all n columns of
     /// J. A row's leading zeros (one arm of two, a bound) are skipped by the forward substitution.
-    pub(super) fn fill_dv(&mut self, id: usize) {
+    pub(super) fn fill_dv(&mut self, id: ConstraintId) {
         let n = self.n;
         if self.mv_id != Some(id) {
             self.fill_mv(id);
@@ -44,12 +45,16 @@ impl ActiveSetSolver {
 
     /// mv <- m = R_e^{-T} n_id. It depends on the constraint alone (R_e is fixed for a solve), so a constraint
     /// re-examined after drops reuses it.
-    pub(super) fn fill_mv(&mut self, id: usize) {
+    pub(super) fn fill_mv(&mut self, id: ConstraintId) {
         let (n, ma) = (self.n, self.ma);
-        if self.m_ready && id < ma {
-            // Row id of M = A R_e^{-1}.
+        if let Some(i) = self
+            .ids()
+            .as_row(id)
+            .filter(|_| self.transformed.images_ready)
+        {
+            // Row i of M = A R_e^{-1}.
             for (j, v) in self.mv[..n].iter_mut().enumerate() {
-                *v = self.ym[j * ma + id];
+                *v = self.transformed.ym[j * ma + i];
             }
             return;
         }
@@ -69,7 +74,7 @@ impl ActiveSetSolver {
 
     /// Appends constraint id to the factor (fill_dv must have been called for it, and it must be
     /// independent): the new basis column is zy / ||zy||, and R_act gains the column [dv[..q]; ||zy||].
-    pub(super) fn add_to_factor(&mut self, id: usize) {
+    pub(super) fn add_to_factor(&mut self, id: ConstraintId) {
         let n = self.n;
         let q = self.active.len();
         set_unit_column(&mut self.qm, q, &self.zy[..n], self.d2);
@@ -77,7 +82,7 @@ impl ActiveSetSolver {
         self.ra[q * n + q] = self.d2;
         self.ra_inv[q] = 1.0 / self.d2;
         self.active.push(id);
-        self.is_active[id] = true;
+        self.is_active[id.index()] = true;
         #[cfg(debug_assertions)]
         self.check_factor();
     }
@@ -94,7 +99,7 @@ impl ActiveSetSolver {
         let q = self.active.len();
         let id = self.active.remove(l);
         self.u.remove(l);
-        self.is_active[id] = false;
+        self.is_active[id.index()] = false;
         // Shift columns l+1..q of R_act left.
         for j in l..q - 1 {
             let (a, b) = self.ra.split_at_mut((j + 1) * n);
@@ -151,7 +156,7 @@ impl ActiveSetSolver {
     /// Gram-Schmidt into nb). This is the dependence test without R_e's distortion; it costs O(n q^2) and runs
     /// only when the test on the images has claimed a dependence that would decide the outcome. Uses tmp, tmp2,
     /// zv and nb; leaves dv, rv, zy and the factor alone.
-    pub(super) fn spans_normal(&mut self, id: usize) -> bool {
+    pub(super) fn spans_normal(&mut self, id: ConstraintId) -> bool {
         let n = self.n;
         let q = self.active.len();
         let mut w = std::mem::take(&mut self.tmp);
@@ -176,14 +181,14 @@ impl ActiveSetSolver {
     pub(super) fn solve_eqp(&mut self) {
         let n = self.n;
         let q = self.active.len();
-        if self.coords == Coords::YAhead {
-            self.coords = Coords::Y;
+        if self.transformed.coords == Coords::YAhead {
+            self.transformed.coords = Coords::Y;
         }
         self.x_on_face = true;
         if q == 0 {
             self.x[..n].copy_from_slice(&self.xunc[..n]);
-            if self.y_eligible {
-                self.yv[..n].fill(0.0);
+            if self.transformed.eligible {
+                self.transformed.yv[..n].fill(0.0);
             }
             return;
         }
@@ -193,7 +198,7 @@ impl ActiveSetSolver {
             self.rv[j] = b - self.ndot(id, &self.xunc);
         }
         // x = xunc + R_e^{-1} Q R_act^{-T} rv; y (for `enter_y_space`) is Q R_act^{-T} rv.
-        self.face_step(self.y_eligible);
+        self.face_step(self.transformed.eligible);
         for ((x, xu), wi) in self.x[..n]
             .iter_mut()
             .zip(&self.xunc[..n])
@@ -214,7 +219,7 @@ impl ActiveSetSolver {
         w.fill(0.0);
         gemv_acc(&self.qm, n, q, 1.0, &self.rv[..q], w);
         if keep_y {
-            self.yv[..n].copy_from_slice(w);
+            self.transformed.yv[..n].copy_from_slice(w);
         }
         solve_upper(&self.re, n, n, &self.re_inv[..n], w);
         solve_upper(&self.ra, n, q, &self.ra_inv[..q], &mut self.rv);

@@ -2,11 +2,27 @@
 //! dropping the active ones whose multipliers would turn negative, until none is violated, infeasibility is
 //! proven, or the iteration limit is reached.
 
-use super::tuning::{NEGLIGIBLE_MOVE, STEPS_WITHOUT_REFRESH, Y_VIOLATED_DIV};
+use super::pricing::AScan;
+use super::tuning::{IMAGE_ROUNDING, NEGLIGIBLE_MOVE, STEPS_WITHOUT_REFRESH, Y_VIOLATED_DIV};
 use super::{ActiveSetSolver, Coords, Outcome};
 use crate::Solution;
 use crate::dense::simd::{axpy, dot};
 use crate::dense::triangular::solve_upper;
+
+/// The full step t2 = -sp / ||zy||^2 that makes a violated constraint (violation sp < 0) tight along its
+/// remainder zy. The square of ||zy|| overflows for a row of norm near 1e155 (and underflows near 1e-155)
+/// where the step itself is an ordinary number: a zero (or infinite) step would add the constraint without
+/// reaching it, and x would leave the active face. Outside that range the quotient is taken in two
+/// divisions; inside it, as one, so that the usual problems round as they always have.
+#[inline]
+pub(super) fn full_step(sp: f64, d2: f64) -> f64 {
+    let d2sq = d2 * d2;
+    if d2sq.is_finite() && d2sq >= f64::MIN_POSITIVE {
+        -sp / d2sq
+    } else {
+        (-sp / d2) / d2
+    }
+}
 
 impl ActiveSetSolver {
     /// The dual active-set iterations from a dual-feasible start (x optimal on the active set, u >= 0, just
@@ -22,21 +38,21 @@ impl ActiveSetSolver {
             let found = self.most_violated();
             if first_scan {
                 first_scan = false;
-                if self.y_eligible
+                if self.transformed.eligible
                     && found.is_some()
-                    && !self.a_nonfinite
+                    && self.a_scan != AScan::NonFinite
                     && self.count_violated() * Y_VIOLATED_DIV >= self.ma
                 {
                     self.enter_y_space();
                 }
             }
             let Some((p, mut sp)) = found else {
-                if self.coords != Coords::X {
+                if self.transformed.coords != Coords::X {
                     // The scan in y priced M y - b', whose rounding R_e's conditioning amplifies (1e5 and more
                     // with a Tikhonov term): the verdict is taken on A x - b, in x, where the iterations go on
                     // if a row is still violated there.
                     self.sync_x();
-                    self.coords = Coords::X;
+                    self.transformed.coords = Coords::X;
                     continue;
                 }
                 if self.iterations - refreshed_at <= STEPS_WITHOUT_REFRESH {
@@ -94,12 +110,18 @@ impl ActiveSetSolver {
                 // shrink an angle between independent normals below the tolerance. Such a claim is checked
                 // on the normals themselves before it becomes a certificate.
                 if dependent && t1 == f64::INFINITY && q < n && d2 > 0.0 && !self.spans_normal(p) {
+                    if d2 <= IMAGE_ROUNDING * f64::EPSILON * self.dm {
+                        // Independent normals whose images R_e^{-T} n differ by rounding only: R_e is too
+                        // ill-conditioned for the factor to hold p apart from the active ones, and adding
+                        // it would make Q's new column a copy of the old ones. No answer from this factor.
+                        break 'run Outcome::NumericalFailure;
+                    }
                     dependent = false;
                 }
                 let t2 = if dependent {
                     f64::INFINITY
                 } else {
-                    -sp / (d2 * d2)
+                    full_step(sp, d2)
                 };
                 let t = t1.min(t2);
                 if t == f64::INFINITY {
@@ -128,9 +150,9 @@ impl ActiveSetSolver {
                     self.iterations += 1;
                     continue;
                 }
-                if self.coords != Coords::X {
-                    axpy(t, &self.zy[..n], &mut self.yv[..n]);
-                    self.coords = Coords::YAhead;
+                if self.transformed.coords != Coords::X {
+                    axpy(t, &self.zy[..n], &mut self.transformed.yv[..n]);
+                    self.transformed.coords = Coords::YAhead;
                 } else {
                     // The primal step direction z = R_e^{-1} zy.
                     self.zv[..n].copy_from_slice(&self.zy[..n]);
@@ -147,13 +169,16 @@ impl ActiveSetSolver {
                 self.drop_from_factor_keeping(l, true);
                 dv_current = true;
                 self.iterations += 1;
-                sp = if self.coords != Coords::X && p < self.ma {
+                sp = match self.ids().as_row(p) {
                     // (mv holds m_p: fill_dv(p) above.)
-                    dot(&self.mv[..n], &self.yv[..n]) - self.bp[p]
-                } else {
-                    self.sync_x();
-                    let b = self.rhs(p);
-                    self.ndot(p, &self.x) - b
+                    Some(i) if self.transformed.coords != Coords::X => {
+                        dot(&self.mv[..n], &self.transformed.yv[..n]) - self.transformed.bp[i]
+                    }
+                    _ => {
+                        self.sync_x();
+                        let b = self.rhs(p);
+                        self.ndot(p, &self.x) - b
+                    }
                 };
                 if sp >= 0.0 {
                     break;
@@ -161,7 +186,7 @@ impl ActiveSetSolver {
             }
         };
         self.sync_x();
-        self.coords = Coords::X;
+        self.transformed.coords = Coords::X;
         outcome
     }
 }

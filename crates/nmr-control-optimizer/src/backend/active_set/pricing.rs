@@ -1,8 +1,22 @@
 //! Pricing: the scan of A x - b (or M y - b') and the bounds for the most violated constraint, by the
 //! scale-invariant violation test.
 
+use super::constraints::ConstraintId;
 use super::{ActiveSetSolver, Coords};
 use crate::dense::simd::gemv_acc;
+
+/// What the first pricing scan of a solve found in A x - b: a non-finite entry of A or b (or an x spoiled
+/// by one) makes its residual non-finite, and the exact entry is then found by `validate`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(super) enum AScan {
+    /// No scan yet in this solve (a run that never priced, after an equality contradiction).
+    #[default]
+    NotYet,
+    /// Every residual finite.
+    Finite,
+    /// Some residual not finite.
+    NonFinite,
+}
 
 /// out = A z - b for the column-major A (b.len() rows, z.len() columns), by columns four per sweep: contiguous,
 /// vectorisable updates instead of one short dot per row.
@@ -33,7 +47,7 @@ impl ActiveSetSolver {
     }
 
     /// The most violated inactive inequality or bound at x that has not been accepted as met, or None.
-    pub(super) fn most_violated(&mut self) -> Option<(usize, f64)> {
+    pub(super) fn most_violated(&mut self) -> Option<(ConstraintId, f64)> {
         let best = self.scan_violations::<false>();
         match best {
             // (Rare: only after an insignificant certificate. The check stays out of the common scan,
@@ -44,15 +58,17 @@ impl ActiveSetSolver {
     }
 
     /// most_violated's scan, skipping the accepted constraints if SKIP_ACCEPTED.
-    pub(super) fn scan_violations<const SKIP_ACCEPTED: bool>(&mut self) -> Option<(usize, f64)> {
-        let (n, ma) = (self.n, self.ma);
+    pub(super) fn scan_violations<const SKIP_ACCEPTED: bool>(
+        &mut self,
+    ) -> Option<(ConstraintId, f64)> {
+        let (n, ma, ids) = (self.n, self.ma, self.ids());
         let mut best = None;
         let mut worst = 0.0;
-        if self.coords != Coords::X {
+        if self.transformed.coords != Coords::X {
             residuals(
-                &self.ym[..ma * n],
-                &self.bp[..ma],
-                &self.yv[..n],
+                &self.transformed.ym[..ma * n],
+                &self.transformed.bp[..ma],
+                &self.transformed.yv[..n],
                 &mut self.ares[..ma],
             );
             self.scan_x_valid = false;
@@ -67,24 +83,27 @@ impl ActiveSetSolver {
             self.scan_x_valid = true;
         }
         let ares = &self.ares[..ma];
-        if !self.a_checked {
+        if self.a_scan == AScan::NotYet {
             // A non-finite entry of A or b (or an x spoiled by one through a warm-started row) makes its
             // residual non-finite: inf * 0 is NaN, and NaN and inf propagate. The exact entry is found
             // afterwards by validate().
-            self.a_checked = true;
-            self.a_nonfinite = !ares.iter().fold(0.0, |acc, r| acc + r * 0.0).eq(&0.0);
+            self.a_scan = if ares.iter().fold(0.0, |acc, r| acc + r * 0.0) == 0.0 {
+                AScan::Finite
+            } else {
+                AScan::NonFinite
+            };
         }
         for i in 0..ma {
             let s = self.ares[i];
-            if s < 0.0 && !self.is_active[i] {
+            if s < 0.0 && !self.is_active[ids.row(i).index()] {
                 let nrm = self.a_row_norm(i);
                 if -s > self.feas_tol * (nrm + self.bvec[i].abs()) {
                     // -s / nrm > worst, tested as -s > worst nrm: a division only for a new worst row,
                     // not for every violated one (a dense scan finds dozens).
                     let nrm1 = if nrm > 0.0 { nrm } else { 1.0 };
-                    if -s > worst * nrm1 && (!SKIP_ACCEPTED || !self.is_accepted(i)) {
+                    if -s > worst * nrm1 && (!SKIP_ACCEPTED || !self.is_accepted(ids.row(i))) {
                         worst = -s / nrm1;
-                        best = Some((i, s));
+                        best = Some((ids.row(i), s));
                     }
                 }
             }
@@ -95,25 +114,25 @@ impl ActiveSetSolver {
         for j in 0..n {
             let xj = self.x[j];
             let lo = self.lo[j];
-            if lo > f64::NEG_INFINITY && !self.is_active[ma + j] {
+            if lo > f64::NEG_INFINITY && !self.is_active[ids.lower(j).index()] {
                 let s = xj - lo;
                 if -s > self.feas_tol * (1.0 + lo.abs())
                     && -s > worst
-                    && (!SKIP_ACCEPTED || !self.is_accepted(ma + j))
+                    && (!SKIP_ACCEPTED || !self.is_accepted(ids.lower(j)))
                 {
                     worst = -s;
-                    best = Some((ma + j, s));
+                    best = Some((ids.lower(j), s));
                 }
             }
             let hi = self.hi[j];
-            if hi < f64::INFINITY && !self.is_active[ma + n + j] {
+            if hi < f64::INFINITY && !self.is_active[ids.upper(j).index()] {
                 let s = hi - xj;
                 if -s > self.feas_tol * (1.0 + hi.abs())
                     && -s > worst
-                    && (!SKIP_ACCEPTED || !self.is_accepted(ma + n + j))
+                    && (!SKIP_ACCEPTED || !self.is_accepted(ids.upper(j)))
                 {
                     worst = -s;
-                    best = Some((ma + n + j, s));
+                    best = Some((ids.upper(j), s));
                 }
             }
         }
@@ -122,9 +141,9 @@ impl ActiveSetSolver {
 
     /// The inactive rows of A that the last scan found violated (its residuals are in ares).
     pub(super) fn count_violated(&mut self) -> usize {
-        let mut count = 0;
+        let (mut count, ids) = (0, self.ids());
         for i in 0..self.ma {
-            if !self.is_active[i] && self.row_broken(i) {
+            if !self.is_active[ids.row(i).index()] && self.row_broken(i) {
                 count += 1;
             }
         }
