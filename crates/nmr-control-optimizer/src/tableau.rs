@@ -201,6 +201,96 @@ impl ControlOptimizer {
         Ok(())
     }
 
+    /// Reserves storage for every tableau up to `capacity` (each of its four sizes at most this), so that a
+    /// later [`allocate`](Self::allocate) of any such size takes no heap allocation for the tableau. The
+    /// matrices' storage has a capacity per dimension (rows and columns apart): a cycle with more slacks than
+    /// any before would otherwise reallocate every matrix although it has fewer rows. Meant for set-up time
+    /// (a controller calls it when fixtures are added); shrinks nothing. A capacity beyond the size limits is
+    /// refused with the [`Error::TooLarge`] and reserves nothing.
+    pub fn reserve(&mut self, capacity: BlockSize) -> Result<(), Error> {
+        let cols = self.num_vars.saturating_add(capacity.slacks);
+        let crows = capacity.objective_rows.saturating_add(capacity.slacks);
+        let rows = sum(&[crows, capacity.inequality_rows, capacity.equality_rows]);
+        check_size(cols, rows)?;
+        // Within the limits the storage is a few megabytes at most; should the system refuse it all the
+        // same, the storage stays as it was and the cycle's own allocation meets (and reports) the failure.
+        let _ = self.c.try_reserve(crows, cols);
+        let _ = self.d.try_reserve(crows);
+        let _ = self.a.try_reserve(capacity.inequality_rows, cols);
+        let _ = self.b.try_reserve(capacity.inequality_rows);
+        let _ = self.e.try_reserve(capacity.equality_rows, cols);
+        let _ = self.f.try_reserve(capacity.equality_rows);
+        let _ = self.slack_costs.try_reserve(capacity.slacks);
+        let _ = self.slack_limits.try_reserve(capacity.slacks);
+        let _ = self.lower.try_reserve(cols);
+        let _ = self.upper.try_reserve(cols);
+        self.prime_solver(capacity);
+        Ok(())
+    }
+
+    /// Grows the solver's buffers (and the solution's) to the capacity's sizes: it sizes them from each
+    /// problem it solves, growing when one is larger than every earlier one, in every dimension apart.
+    /// Two solves of placeholder problems of exactly those sizes, one feasible and one contradictory (the
+    /// certificate's buffers), do it with no knowledge of the solver's insides. The warm start is forgotten
+    /// and the solution cleared afterwards: nothing of these solves reaches a cycle.
+    fn prime_solver(&mut self, capacity: BlockSize) {
+        let cols = self.num_vars + capacity.slacks;
+        let crows = capacity.objective_rows + capacity.slacks;
+        let (ma, me) = (capacity.inequality_rows, capacity.equality_rows);
+        let c = Mat::from_fn(
+            crows,
+            cols,
+            |i, j| if i % cols.max(1) == j { 1.0 } else { 0.0 },
+        );
+        let d = Col::zeros(crows);
+        let mut a = Mat::zeros(ma, cols);
+        let mut b = Col::zeros(ma);
+        let e = Mat::zeros(me, cols);
+        let f = Col::zeros(me);
+        let lower = Col::from_fn(cols, |j| {
+            if j < self.num_vars {
+                f64::NEG_INFINITY
+            } else {
+                0.0
+            }
+        });
+        let upper = Col::from_fn(cols, |j| {
+            if j < self.num_vars {
+                f64::INFINITY
+            } else {
+                1.0
+            }
+        });
+        let solve = |a: &Mat<f64>, b: &Col<f64>, solver: &mut Solver, out: &mut Solution| {
+            let p = ProblemRef {
+                c: c.as_ref(),
+                d: d.as_ref(),
+                a: a.as_ref(),
+                b: b.as_ref(),
+                e: e.as_ref(),
+                f: f.as_ref(),
+                lower: lower.as_ref(),
+                upper: upper.as_ref(),
+            };
+            let _ = solver.solve(p, out);
+            solver.forget_warm_start();
+        };
+        solve(&a, &b, &mut self.solver, &mut self.solution);
+        if ma >= 2 && cols >= 1 {
+            // x_0 >= 1 and -x_0 >= 0.
+            a[(0, 0)] = 1.0;
+            b[0] = 1.0;
+            a[(1, 0)] = -1.0;
+            solve(&a, &b, &mut self.solver, &mut self.solution);
+        }
+        let (n, ma, me) = (
+            self.num_vars,
+            self.allocated.inequality_rows,
+            self.allocated.equality_rows,
+        );
+        self.solution.reset(n + self.allocated.slacks, ma, me);
+    }
+
     /// Resizes every part to a size within the limits and clears it.
     fn resize(&mut self, size: BlockSize) {
         let cols = self.num_vars + size.slacks;

@@ -17,7 +17,9 @@
 //! It prints the time, the cycles by status and the peak live bytes.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::backtrace::Backtrace;
 use std::cell::Cell;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicIsize, AtomicUsize, Ordering};
 use std::time::Instant;
 
@@ -41,7 +43,15 @@ static LIVE: AtomicIsize = AtomicIsize::new(0);
 static PEAK: AtomicIsize = AtomicIsize::new(0);
 thread_local! {
     static COUNTING: Cell<bool> = const { Cell::new(false) };
+    /// Record a backtrace of the next counted allocation (armed in the steady cycles).
+    static TRACE: Cell<bool> = const { Cell::new(false) };
+    /// Inside the allocator's own recording (its allocations are neither counted nor traced).
+    static RECORDING: Cell<bool> = const { Cell::new(false) };
 }
+
+/// The backtrace of the first allocation in a steady cycle, to say where it came from (captured, not
+/// resolved: the symbols are read only when the failure is printed).
+static FIRST_STEADY: Mutex<Option<Backtrace>> = Mutex::new(None);
 
 fn grew(bytes: isize) {
     let now = LIVE.fetch_add(bytes, Ordering::Relaxed) + bytes;
@@ -49,8 +59,19 @@ fn grew(bytes: isize) {
 }
 
 fn note() {
+    if RECORDING.try_with(|r| r.get()).unwrap_or(true) {
+        return;
+    }
     if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
         ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        if TRACE.try_with(|t| t.replace(false)).unwrap_or(false) {
+            RECORDING.with(|r| r.set(true));
+            let trace = Backtrace::force_capture();
+            if let Ok(mut first) = FIRST_STEADY.lock() {
+                first.get_or_insert(trace);
+            }
+            RECORDING.with(|r| r.set(false));
+        }
     }
 }
 
@@ -338,7 +359,7 @@ fn soak() {
     );
     let (mut steady_allocations, mut steady_cycles, mut excepted) = (0usize, 0usize, 0usize);
     let (mut blocked_cycles, mut held_cycles) = (0usize, 0usize);
-    let mut worst_allocating_cycle = None;
+    let mut worst_allocating_cycle: Option<(usize, usize)> = None;
     let (mut ops, mut nans, mut spikes, mut jumps) = (0usize, 0usize, 0usize, 0usize);
     let mut target_offset = Vector3::zeros();
     let mut live_after_warm_up = 0isize;
@@ -422,18 +443,12 @@ fn soak() {
                 _ => state.sensor_mut(force_id).values[rng.below(3)] = bad,
             }
         }
-        let (_, allocations) = counted(|| sim.step());
-        if k >= warm_up {
-            if structural {
-                excepted += 1;
-            } else {
-                steady_cycles += 1;
-                steady_allocations += allocations;
-                if allocations > 0 && worst_allocating_cycle.is_none() {
-                    worst_allocating_cycle = Some((k, allocations));
-                }
-            }
+        let steady = k >= warm_up && !structural;
+        if steady && worst_allocating_cycle.is_none() {
+            TRACE.with(|t| t.set(true));
         }
+        let (_, allocations) = counted(|| sim.step());
+        TRACE.with(|t| t.set(false));
         let c = sim.controller();
         let cmd = c.command();
         tally.add(status_label(cmd.outcome()));
@@ -498,10 +513,14 @@ fn soak() {
          cycles that added or replaced a fixture excepted",
         PEAK.load(Ordering::Relaxed)
     );
-    assert_eq!(
-        steady_allocations, 0,
-        "allocations in steady cycles (first: cycle and count {worst_allocating_cycle:?})"
-    );
+    if steady_allocations > 0 {
+        let first: Option<Backtrace> = FIRST_STEADY.lock().ok().and_then(|mut f| f.take());
+        panic!(
+            "{steady_allocations} allocations in steady cycles (first: cycle and count \
+             {worst_allocating_cycle:?}); the first one's backtrace:\n{}",
+            first.map(|b| b.to_string()).unwrap_or_default()
+        );
+    }
     // Memory flat: live bytes stay within a fixed band of the warm-up level (fixtures come and go).
     if live_max >= live_min {
         assert!(

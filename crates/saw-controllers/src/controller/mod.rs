@@ -20,6 +20,7 @@ pub use report::{
 
 use crate::{Error, Fixture, Mode, State};
 use cycle::guarded;
+use limits::SizeSum;
 
 /// A fixture the controller can also hand back by its concrete type.
 trait AnyFixture: Fixture {
@@ -301,12 +302,42 @@ impl Controller {
             last_size: None,
             slot: Slot::default(),
         });
-        // Room for every fixture's blocked recovery in the report, reserved now (set-up time) rather than
-        // in a cycle.
-        let blocked = &mut self.command.report.blocked;
-        blocked.reserve(self.fixtures.len().saturating_sub(blocked.len()));
+        self.reserve_capacity();
         self.dirty = true;
         Ok(())
+    }
+
+    /// Set-up time (a fixture was added or replaced): reserves the tableau's storage and the report's room
+    /// for the largest tableau the fixtures can ask for, every fixture (active or not) at its
+    /// [`max_size`](Fixture::max_size), so that no later cycle allocates for sizes it has not seen: a
+    /// recovery slack that appears when the tool enters a margin band, a fixture activated again. A
+    /// fixture whose bound panics or alone exceeds the [`SizeLimits`] is left out (a cycle that asks for
+    /// that much fails, naming it, before anything is allocated).
+    fn reserve_capacity(&mut self) {
+        let state = &self.state;
+        let mut sum = SizeSum::default();
+        for e in &self.fixtures {
+            let fixture = &e.fixture;
+            if let Some(size) = guarded(|| fixture.max_size(state)) {
+                // Beyond the limits: the sum is unchanged, the fixture left out.
+                let _ = sum.add(size, self.limits);
+            }
+        }
+        let total = sum.total;
+        // Within the limits by construction; a refusal only means the cycles allocate as before.
+        let _ = guarded(|| self.optimizer.reserve(total));
+        let report = &mut self.command.report;
+        let worst = total.inequality_rows + total.equality_rows + 2 * total.slacks;
+        report
+            .conflicts
+            .reserve(worst.saturating_sub(report.conflicts.len()));
+        // Room for every fixture's blocked recovery.
+        report
+            .blocked
+            .reserve(self.fixtures.len().saturating_sub(report.blocked.len()));
+        self.command
+            .slacks
+            .reserve(total.slacks.saturating_sub(self.command.slacks.len()));
     }
 
     /// Replaces the fixture named `name`, keeping its position and its activity. The new fixture is
@@ -322,8 +353,10 @@ impl Controller {
         initialize(&e.name, &mut fixture, &self.state)?;
         let old = std::mem::replace(&mut e.fixture, Box::new(fixture));
         e.initialized = true;
+        let name = Arc::clone(&e.name);
+        self.reserve_capacity();
         self.dirty = true;
-        drop_guarded(&e.name, old)
+        drop_guarded(&name, old)
     }
 
     /// Adds the fixture, or replaces the one of that name.

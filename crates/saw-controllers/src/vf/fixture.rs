@@ -50,6 +50,28 @@ pub trait Fixture: Send {
     /// The rows and slacks this fixture needs this cycle (upstream's ComputeConstraintSize + ReserveSpace).
     fn size(&self, state: &State) -> BlockSize;
 
+    /// The largest block this fixture can ask for in any cycle from now on (each of its four sizes at
+    /// least what [`size`](Self::size) may return for any state), read at set-up time: the controller
+    /// reserves the sum over its fixtures when one is added or replaced, so that a cycle whose sizes are
+    /// new (the tool entered a margin band and a recovery slack appears, a mesh's rows within reach grow)
+    /// still allocates nothing. A bound too low costs an allocation in the cycle that exceeds it, nothing
+    /// else.
+    ///
+    /// The default: [`size`](Self::size) in this state, with one more slack when that slack would be the
+    /// fixture's [`recovery_slack`](Self::recovery_slack) (the kit's recovery rule adds its σ only in the
+    /// cycles the fixture is inside). A fixture whose rows depend on the state says its own bound.
+    fn max_size(&self, state: &State) -> BlockSize {
+        let size = self.size(state);
+        if self.recovery_slack(size).is_some() {
+            return size;
+        }
+        let with_recovery = size.with_slacks(size.slacks.saturating_add(1));
+        match self.recovery_slack(with_recovery) {
+            Some(j) if j == size.slacks => with_recovery,
+            _ => size,
+        }
+    }
+
     /// Fills the fixture's block (every entry is zero on entry). Upstream's UpdateData / FillInTableauRefs.
     fn update_data(&mut self, ctx: &Context<'_>, block: &mut Block<'_>) -> Result<(), Error>;
 
@@ -115,5 +137,9 @@ impl<F: Fixture + ?Sized> Fixture for Box<F> {
 
     fn recovery_slack(&self, size: BlockSize) -> Option<usize> {
         (**self).recovery_slack(size)
+    }
+
+    fn max_size(&self, state: &State) -> BlockSize {
+        (**self).max_size(state)
     }
 }
