@@ -328,11 +328,9 @@ fn an_absurd_start_is_refused_naming_the_joint() {
 }
 
 /// Found by the mutations: a 7-joint problem that stops at the solver's iteration limit (an admittance
-/// `gain_along` of 9e15 (m/s)/N). The command is zero (checked by `inputs_that_once_failed_now_pass`);
-/// what is still missing is in the layers below: the active-set solver should not need its 1000 changes
-/// for 7 variables, and the controller's report names no fixture for an iteration limit.
+/// `gain_along` of 9e15 (m/s)/N). The command is zero (checked by `inputs_that_once_failed_now_pass`), and
+/// every failed cycle names the fixture whose rows' scale stands out: the compliance.
 #[test]
-#[ignore = "the optimizer's scaling and the controller's report (issue 16 section 2), not the example"]
 fn a_badly_scaled_admittance_is_solved_or_names_its_fixture() {
     let s = Scenario::from_json(&input("m01_cooperative_gain_along_9e15.json"), "m01").unwrap();
     let r = run_scenario(
@@ -344,8 +342,9 @@ fn a_badly_scaled_admittance_is_solved_or_names_its_fixture() {
     )
     .unwrap();
     assert!(
-        r.failed_cycles == 0 || !r.named_fixtures.is_empty(),
-        "{:?}",
+        r.failed_cycles == 0 || r.named_fixtures == ["compliance"],
+        "{:?} {:?}",
+        r.named_fixtures,
         r.failures.first()
     );
 }

@@ -4,9 +4,10 @@
 //!
 //! Checked every cycle: no panic; every OK cycle's command is finite and satisfies every row of its tableau
 //! (A z >= b, E z = f, 0 <= s <= l, to a tolerance relative to the row's size); every other cycle commands
-//! exactly no motion and names its culprit (the failing fixture, or the conflicting fixtures of a
-//! contradiction). Checked over the run: no allocation in a controller cycle after warm-up except in the
-//! cycles that add or replace a fixture (counting allocator), and live heap bytes bounded (memory flat).
+//! exactly no motion and names its culprit (the failing fixture, the conflicting fixtures of a
+//! contradiction, or the badly scaled fixtures of an iteration limit or a numerical failure). Checked over the run: no allocation in a controller cycle after warm-up except in the
+//! cycles that add or replace a fixture (counting allocator); live heap bytes within a band during the run
+//! and, back in the warm-up's configuration at the end, exactly those after warm-up (memory flat).
 //!
 //! Short run in the normal test command (`SOAK_CYCLES`, default 20 000). The full run:
 //!
@@ -306,19 +307,17 @@ fn assert_named_safe_stop(c: &Controller, cmd: &Command, k: usize, culprits: &mu
             assert!(c.contains(fixture), "cycle {k}: unknown culprit {fixture}");
             culprits.add(fixture);
         }
-        CycleStatus::SolverFailed(status) if status.is_infeasible() => {
-            assert!(
-                !cmd.report().is_empty(),
-                "cycle {k}: {} with no name",
-                status
-            );
+        // A contradiction names the fixtures of its certificate; an iteration limit or a numerical failure
+        // the fixtures whose rows' scale stands out.
+        CycleStatus::SolverFailed(status) => {
+            let mut named = 0;
             for name in cmd.report().fixtures() {
                 assert!(c.contains(name), "cycle {k}: unknown culprit {name}");
                 culprits.add(name);
+                named += 1;
             }
+            assert!(named > 0, "cycle {k}: {status} with no name");
         }
-        // The iteration limit has no culprit to name; the command is still no motion.
-        CycleStatus::SolverFailed(_) => {}
         other => panic!("cycle {k}: unexpected outcome {other}"),
     }
 }
@@ -443,12 +442,22 @@ fn soak() {
                 _ => state.sensor_mut(force_id).values[rng.below(3)] = bad,
             }
         }
-        let steady = k >= warm_up && !structural;
-        if steady && worst_allocating_cycle.is_none() {
+        if k >= warm_up && !structural && worst_allocating_cycle.is_none() {
             TRACE.with(|t| t.set(true));
         }
         let (_, allocations) = counted(|| sim.step());
         TRACE.with(|t| t.set(false));
+        if k >= warm_up {
+            if structural {
+                excepted += 1;
+            } else {
+                steady_cycles += 1;
+                steady_allocations += allocations;
+                if allocations > 0 && worst_allocating_cycle.is_none() {
+                    worst_allocating_cycle = Some((k, allocations));
+                }
+            }
+        }
         let c = sim.controller();
         let cmd = c.command();
         tally.add(status_label(cmd.outcome()));
@@ -480,6 +489,19 @@ fn soak() {
         }
     }
     let elapsed = started.elapsed();
+    // Memory flat: back in the warm-up's configuration (every pool fixture in, every fixture active), the
+    // live heap is byte for byte what it was after warm-up.
+    let c = sim.controller_mut();
+    for (i, name) in POOL.iter().enumerate() {
+        if !c.contains(name) {
+            c.add(*name, pool_fixture(i, &mut rng, &start, &q0))
+                .unwrap();
+        }
+    }
+    for n in scenario_names.iter().map(String::as_str).chain(POOL) {
+        c.activate(n).unwrap();
+    }
+    let live_at_end = LIVE.load(Ordering::Relaxed);
     let q = sim.q();
     assert!(q.iter().all(|v| v.is_finite()), "{q:?}");
     println!(
@@ -509,7 +531,7 @@ fn soak() {
     );
     println!(
         "soak: live heap bytes after warm-up {live_after_warm_up}, over the run {live_min}..{live_max}, \
-         peak {}; steady cycles {steady_cycles} with {steady_allocations} allocations, {excepted} \
+         at the end {live_at_end}, peak {}; steady cycles {steady_cycles} with {steady_allocations} allocations, {excepted} \
          cycles that added or replaced a fixture excepted",
         PEAK.load(Ordering::Relaxed)
     );
@@ -521,7 +543,11 @@ fn soak() {
             first.map(|b| b.to_string()).unwrap_or_default()
         );
     }
-    // Memory flat: live bytes stay within a fixed band of the warm-up level (fixtures come and go).
+    assert_eq!(
+        live_at_end, live_after_warm_up,
+        "live heap bytes at the end (warm-up configuration) differ from those after warm-up"
+    );
+    // And over the run, live bytes stay within a fixed band of the warm-up level (fixtures come and go).
     if live_max >= live_min {
         assert!(
             live_max - live_after_warm_up < 1 << 20,

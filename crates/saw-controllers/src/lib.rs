@@ -24,8 +24,8 @@ pub mod guide {
 mod error;
 
 pub use controller::{
-    BLOCKED_RECOVERY_TOLERANCE, BlockedRecovery, Command, Conflict, Controller, CycleStatus,
-    LocalConstraint, Placement, Report,
+    BLOCKED_RECOVERY_TOLERANCE, BadlyScaled, BlockedRecovery, Command, Conflict, Controller,
+    CycleStatus, LocalConstraint, Placement, Report, SCALE_SPREAD,
 };
 pub use error::Error;
 pub use state::{

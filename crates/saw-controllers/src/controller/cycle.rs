@@ -10,6 +10,7 @@ use nmr_control_optimizer::{Constraint, ControlOptimizer};
 
 use super::checks::{check_block, check_reads};
 use super::limits::{SizeLimits, SizeSum};
+use super::scale::name_badly_scaled;
 use super::{
     BLOCKED_RECOVERY_TOLERANCE, BlockedRecovery, Command, Conflict, CycleStatus, Entry,
     LocalConstraint,
@@ -202,10 +203,15 @@ impl Cycle<'_> {
                     command.report.conflicts.push(conflict);
                 }
             }
+            if command.report.conflicts.is_empty() {
+                // No certificate (an iteration limit, a numerical failure): name by the rows' scale.
+                name_badly_scaled(self.optimizer, self.fixtures, &mut command.report);
+            }
             return Err(CycleStatus::SolverFailed(solution.status));
         }
         let z = solution.x.as_ref();
         if z.nrows() < n || (0..z.nrows()).any(|i| !z[i].is_finite()) {
+            name_badly_scaled(self.optimizer, self.fixtures, &mut command.report);
             return Err(CycleStatus::NonFiniteSolution);
         }
         for i in 0..n {

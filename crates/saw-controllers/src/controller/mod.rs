@@ -5,6 +5,7 @@ mod command;
 mod cycle;
 mod limits;
 mod report;
+mod scale;
 
 use std::any::Any;
 use std::sync::Arc;
@@ -17,6 +18,7 @@ pub use limits::SizeLimits;
 pub use report::{
     BLOCKED_RECOVERY_TOLERANCE, BlockedRecovery, Conflict, LocalConstraint, Placement, Report,
 };
+pub use scale::{BadlyScaled, SCALE_SPREAD};
 
 use crate::{Error, Fixture, Mode, State};
 use cycle::guarded;
@@ -331,10 +333,15 @@ impl Controller {
         report
             .conflicts
             .reserve(worst.saturating_sub(report.conflicts.len()));
-        // Room for every fixture's blocked recovery.
+        // Room for every fixture's blocked recovery, and for naming every fixture badly scaled.
         report
             .blocked
             .reserve(self.fixtures.len().saturating_sub(report.blocked.len()));
+        report.badly_scaled.reserve(
+            self.fixtures
+                .len()
+                .saturating_sub(report.badly_scaled.len()),
+        );
         self.command
             .slacks
             .reserve(total.slacks.saturating_sub(self.command.slacks.len()));

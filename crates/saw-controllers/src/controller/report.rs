@@ -4,6 +4,8 @@
 use std::ops::Range;
 use std::sync::Arc;
 
+use super::BadlyScaled;
+
 /// One constraint of a fixture's block, numbered within the block.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
@@ -75,12 +77,17 @@ pub struct Placement {
 ///   fixtures that hold each other (two planes the tool sits between, inside both margin bands) are named as
 ///   a conflict although the cycle's status is OK and its command stands.
 ///
+/// - When the solver could not finish (its iteration limit, a numerical failure), there is no certificate:
+///   [`badly_scaled`](Self::badly_scaled) names the fixtures whose rows' scale stands out from the others'
+///   (see [`SCALE_SPREAD`](super::SCALE_SPREAD)), at least one when any fixture wrote a non-zero entry.
+///
 /// Empty when none of this happened. Filled without allocating (capacity is reserved when the tableau's
 /// size or the number of fixtures grows; names are shared, not copied).
 #[derive(Debug, Default)]
 pub struct Report {
     pub(super) conflicts: Vec<Conflict>,
     pub(super) blocked: Vec<BlockedRecovery>,
+    pub(super) badly_scaled: Vec<BadlyScaled>,
 }
 
 /// How close to its limit l a recovery slack σ must be to count as blocked: σ >= l (1 - tolerance). The
@@ -91,6 +98,7 @@ impl Report {
     pub(super) fn clear(&mut self) {
         self.conflicts.clear();
         self.blocked.clear();
+        self.badly_scaled.clear();
     }
 
     /// Every conflicting constraint with its fixture (a contradiction's certificate, or that of the blocked
@@ -109,14 +117,22 @@ impl Report {
         self.blocked.iter().any(|b| &*b.fixture == name)
     }
 
-    /// True when neither a conflict nor a blocked recovery is reported.
-    pub fn is_empty(&self) -> bool {
-        self.conflicts.is_empty() && self.blocked.is_empty()
+    /// The fixtures named for a cycle the solver could not finish (iteration limit, numerical failure),
+    /// for the scale of their rows, in insertion order.
+    pub fn badly_scaled(&self) -> &[BadlyScaled] {
+        &self.badly_scaled
     }
 
-    /// The names of the conflicting fixtures, each once, in order of first appearance.
+    /// True when neither a conflict, a blocked recovery nor a badly scaled fixture is reported.
+    pub fn is_empty(&self) -> bool {
+        self.conflicts.is_empty() && self.blocked.is_empty() && self.badly_scaled.is_empty()
+    }
+
+    /// The names of the fixtures held responsible, each once: the conflicting fixtures in order of first
+    /// appearance, then the badly scaled ones.
     pub fn fixtures(&self) -> impl Iterator<Item = &str> + '_ {
-        self.conflicts
+        let conflicting = self
+            .conflicts
             .iter()
             .enumerate()
             .filter(|(i, c)| {
@@ -124,12 +140,19 @@ impl Report {
                     .iter()
                     .any(|p| p.position == c.position)
             })
-            .map(|(_, c)| &*c.fixture)
+            .map(|(_, c)| &*c.fixture);
+        let scaled = self
+            .badly_scaled
+            .iter()
+            .filter(|b| !self.conflicts.iter().any(|c| c.position == b.position))
+            .map(|b| &*b.fixture);
+        conflicting.chain(scaled)
     }
 
-    /// True when the fixture named `name` is among the conflicting ones.
+    /// True when the fixture named `name` is among the conflicting or badly scaled ones.
     pub fn names(&self, name: &str) -> bool {
         self.conflicts.iter().any(|c| &*c.fixture == name)
+            || self.badly_scaled.iter().any(|b| &*b.fixture == name)
     }
 }
 
@@ -147,8 +170,24 @@ impl std::fmt::Display for Report {
                 write!(f, "{name}")?;
             }
         }
-        if !self.blocked.is_empty() {
+        if !self.badly_scaled.is_empty() {
             if !self.conflicts.is_empty() {
+                f.write_str("; ")?;
+            }
+            f.write_str("badly scaled fixtures: ")?;
+            for (i, b) in self.badly_scaled.iter().enumerate() {
+                if i > 0 {
+                    f.write_str(", ")?;
+                }
+                write!(
+                    f,
+                    "{} (rows up to {:e}, median {:e})",
+                    b.fixture, b.scale, b.median
+                )?;
+            }
+        }
+        if !self.blocked.is_empty() {
+            if !self.conflicts.is_empty() || !self.badly_scaled.is_empty() {
                 f.write_str("; ")?;
             }
             f.write_str("blocked recoveries: ")?;
