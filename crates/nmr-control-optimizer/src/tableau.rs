@@ -212,8 +212,8 @@ impl ControlOptimizer {
         let crows = capacity.objective_rows.saturating_add(capacity.slacks);
         let rows = sum(&[crows, capacity.inequality_rows, capacity.equality_rows]);
         check_size(cols, rows)?;
-        // Within the limits the storage is a few megabytes at most; should the system refuse it all the
-        // same, the storage stays as it was and the cycle's own allocation meets (and reports) the failure.
+        // Within the size limits; should the system refuse the storage all the same, it stays as it was and
+        // the cycle's own allocation meets (and reports) the failure.
         let _ = self.c.try_reserve(crows, cols);
         let _ = self.d.try_reserve(crows);
         let _ = self.a.try_reserve(capacity.inequality_rows, cols);
