@@ -284,13 +284,25 @@ impl Tally {
     }
 }
 
-/// How often each fixture was named as a culprit (the names are known up front: no allocation per cycle).
-struct Culprits(Vec<(String, u64)>);
+/// How often each fixture was named as a culprit, by status (the names are known up front; the rare new
+/// pair is pushed outside the counted step).
+struct Culprits {
+    names: Vec<String>,
+    by_status: Vec<(&'static str, usize, u64)>,
+}
 
 impl Culprits {
-    fn add(&mut self, name: &str) {
-        if let Some(e) = self.0.iter_mut().find(|e| e.0 == name) {
-            e.1 += 1;
+    fn add(&mut self, status: &'static str, name: &str) {
+        let Some(i) = self.names.iter().position(|n| n == name) else {
+            return;
+        };
+        match self
+            .by_status
+            .iter_mut()
+            .find(|e| e.0 == status && e.1 == i)
+        {
+            Some(e) => e.2 += 1,
+            None => self.by_status.push((status, i, 1)),
         }
     }
 }
@@ -305,7 +317,7 @@ fn assert_named_safe_stop(c: &Controller, cmd: &Command, k: usize, culprits: &mu
     match cmd.outcome() {
         CycleStatus::FixtureFailed { fixture, .. } => {
             assert!(c.contains(fixture), "cycle {k}: unknown culprit {fixture}");
-            culprits.add(fixture);
+            culprits.add(status_label(cmd.outcome()), fixture);
         }
         // A contradiction names the fixtures of its certificate; an iteration limit or a numerical failure
         // the fixtures whose rows' scale stands out.
@@ -313,7 +325,7 @@ fn assert_named_safe_stop(c: &Controller, cmd: &Command, k: usize, culprits: &mu
             let mut named = 0;
             for name in cmd.report().fixtures() {
                 assert!(c.contains(name), "cycle {k}: unknown culprit {name}");
-                culprits.add(name);
+                culprits.add(status_label(cmd.outcome()), name);
                 named += 1;
             }
             assert!(named > 0, "cycle {k}: {status} with no name");
@@ -348,14 +360,15 @@ fn soak() {
     }
 
     let mut tally = Tally::default();
-    let mut culprits = Culprits(
-        scenario_names
+    let mut culprits = Culprits {
+        names: scenario_names
             .iter()
             .map(String::as_str)
             .chain(POOL)
-            .map(|n| (n.to_string(), 0))
+            .map(String::from)
             .collect(),
-    );
+        by_status: Vec::with_capacity(64),
+    };
     let (mut steady_allocations, mut steady_cycles, mut excepted) = (0usize, 0usize, 0usize);
     let (mut blocked_cycles, mut held_cycles) = (0usize, 0usize);
     let mut worst_allocating_cycle: Option<(usize, usize)> = None;
@@ -519,14 +532,16 @@ fn soak() {
         "soak: OK cycles with a blocked recovery: {blocked_cycles}, of which {held_cycles} with the \
          fixtures holding each other named"
     );
+    culprits
+        .by_status
+        .sort_by(|a, b| a.0.cmp(b.0).then(b.2.cmp(&a.2)));
     let named: Vec<String> = culprits
-        .0
+        .by_status
         .iter()
-        .filter(|e| e.1 > 0)
-        .map(|(n, c)| format!("{n} {c}"))
+        .map(|(status, i, n)| format!("{status} {} {n}", culprits.names[*i]))
         .collect();
     println!(
-        "soak: cycles each fixture was named in: {}",
+        "soak: cycles each fixture was named in, by status: {}",
         named.join(", ")
     );
     println!(
