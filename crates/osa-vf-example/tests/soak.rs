@@ -4,9 +4,10 @@
 //!
 //! Checked every cycle: no panic; every OK cycle's command is finite and satisfies every row of its tableau
 //! (A z >= b, E z = f, 0 <= s <= l, to a tolerance relative to the row's size); every other cycle commands
-//! exactly no motion and names its culprit (the failing fixture, or the conflicting fixtures of a
-//! contradiction). Checked over the run: no allocation in a controller cycle after warm-up except in the
-//! cycles that add or replace a fixture (counting allocator), and live heap bytes bounded (memory flat).
+//! exactly no motion and names its culprit (the failing fixture, the conflicting fixtures of a
+//! contradiction, or the badly scaled fixtures of an iteration limit or a numerical failure). Checked over the run: no allocation in a controller cycle after warm-up except in the
+//! cycles that add or replace a fixture (counting allocator); live heap bytes within a band during the run
+//! and, back in the warm-up's configuration at the end, exactly those after warm-up (memory flat).
 //!
 //! Short run in the normal test command (`SOAK_CYCLES`, default 20 000). The full run:
 //!
@@ -17,7 +18,9 @@
 //! It prints the time, the cycles by status and the peak live bytes.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::backtrace::Backtrace;
 use std::cell::Cell;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicIsize, AtomicUsize, Ordering};
 use std::time::Instant;
 
@@ -41,7 +44,15 @@ static LIVE: AtomicIsize = AtomicIsize::new(0);
 static PEAK: AtomicIsize = AtomicIsize::new(0);
 thread_local! {
     static COUNTING: Cell<bool> = const { Cell::new(false) };
+    /// Record a backtrace of the next counted allocation (armed in the steady cycles).
+    static TRACE: Cell<bool> = const { Cell::new(false) };
+    /// Inside the allocator's own recording (its allocations are neither counted nor traced).
+    static RECORDING: Cell<bool> = const { Cell::new(false) };
 }
+
+/// The backtrace of the first allocation in a steady cycle, to say where it came from (captured, not
+/// resolved: the symbols are read only when the failure is printed).
+static FIRST_STEADY: Mutex<Option<Backtrace>> = Mutex::new(None);
 
 fn grew(bytes: isize) {
     let now = LIVE.fetch_add(bytes, Ordering::Relaxed) + bytes;
@@ -49,8 +60,19 @@ fn grew(bytes: isize) {
 }
 
 fn note() {
+    if RECORDING.try_with(|r| r.get()).unwrap_or(true) {
+        return;
+    }
     if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
         ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        if TRACE.try_with(|t| t.replace(false)).unwrap_or(false) {
+            RECORDING.with(|r| r.set(true));
+            let trace = Backtrace::force_capture();
+            if let Ok(mut first) = FIRST_STEADY.lock() {
+                first.get_or_insert(trace);
+            }
+            RECORDING.with(|r| r.set(false));
+        }
     }
 }
 
@@ -262,13 +284,25 @@ impl Tally {
     }
 }
 
-/// How often each fixture was named as a culprit (the names are known up front: no allocation per cycle).
-struct Culprits(Vec<(String, u64)>);
+/// How often each fixture was named as a culprit, by status (the names are known up front; the rare new
+/// pair is pushed outside the counted step).
+struct Culprits {
+    names: Vec<String>,
+    by_status: Vec<(&'static str, usize, u64)>,
+}
 
 impl Culprits {
-    fn add(&mut self, name: &str) {
-        if let Some(e) = self.0.iter_mut().find(|e| e.0 == name) {
-            e.1 += 1;
+    fn add(&mut self, status: &'static str, name: &str) {
+        let Some(i) = self.names.iter().position(|n| n == name) else {
+            return;
+        };
+        match self
+            .by_status
+            .iter_mut()
+            .find(|e| e.0 == status && e.1 == i)
+        {
+            Some(e) => e.2 += 1,
+            None => self.by_status.push((status, i, 1)),
         }
     }
 }
@@ -283,21 +317,19 @@ fn assert_named_safe_stop(c: &Controller, cmd: &Command, k: usize, culprits: &mu
     match cmd.outcome() {
         CycleStatus::FixtureFailed { fixture, .. } => {
             assert!(c.contains(fixture), "cycle {k}: unknown culprit {fixture}");
-            culprits.add(fixture);
+            culprits.add(status_label(cmd.outcome()), fixture);
         }
-        CycleStatus::SolverFailed(status) if status.is_infeasible() => {
-            assert!(
-                !cmd.report().is_empty(),
-                "cycle {k}: {} with no name",
-                status
-            );
+        // A contradiction names the fixtures of its certificate; an iteration limit or a numerical failure
+        // the fixtures whose rows' scale stands out.
+        CycleStatus::SolverFailed(status) => {
+            let mut named = 0;
             for name in cmd.report().fixtures() {
                 assert!(c.contains(name), "cycle {k}: unknown culprit {name}");
-                culprits.add(name);
+                culprits.add(status_label(cmd.outcome()), name);
+                named += 1;
             }
+            assert!(named > 0, "cycle {k}: {status} with no name");
         }
-        // The iteration limit has no culprit to name; the command is still no motion.
-        CycleStatus::SolverFailed(_) => {}
         other => panic!("cycle {k}: unexpected outcome {other}"),
     }
 }
@@ -328,17 +360,18 @@ fn soak() {
     }
 
     let mut tally = Tally::default();
-    let mut culprits = Culprits(
-        scenario_names
+    let mut culprits = Culprits {
+        names: scenario_names
             .iter()
             .map(String::as_str)
             .chain(POOL)
-            .map(|n| (n.to_string(), 0))
+            .map(String::from)
             .collect(),
-    );
+        by_status: Vec::with_capacity(64),
+    };
     let (mut steady_allocations, mut steady_cycles, mut excepted) = (0usize, 0usize, 0usize);
     let (mut blocked_cycles, mut held_cycles) = (0usize, 0usize);
-    let mut worst_allocating_cycle = None;
+    let mut worst_allocating_cycle: Option<(usize, usize)> = None;
     let (mut ops, mut nans, mut spikes, mut jumps) = (0usize, 0usize, 0usize, 0usize);
     let mut target_offset = Vector3::zeros();
     let mut live_after_warm_up = 0isize;
@@ -422,7 +455,11 @@ fn soak() {
                 _ => state.sensor_mut(force_id).values[rng.below(3)] = bad,
             }
         }
+        if k >= warm_up && !structural && worst_allocating_cycle.is_none() {
+            TRACE.with(|t| t.set(true));
+        }
         let (_, allocations) = counted(|| sim.step());
+        TRACE.with(|t| t.set(false));
         if k >= warm_up {
             if structural {
                 excepted += 1;
@@ -465,6 +502,19 @@ fn soak() {
         }
     }
     let elapsed = started.elapsed();
+    // Memory flat: back in the warm-up's configuration (every pool fixture in, every fixture active), the
+    // live heap is byte for byte what it was after warm-up.
+    let c = sim.controller_mut();
+    for (i, name) in POOL.iter().enumerate() {
+        if !c.contains(name) {
+            c.add(*name, pool_fixture(i, &mut rng, &start, &q0))
+                .unwrap();
+        }
+    }
+    for n in scenario_names.iter().map(String::as_str).chain(POOL) {
+        c.activate(n).unwrap();
+    }
+    let live_at_end = LIVE.load(Ordering::Relaxed);
     let q = sim.q();
     assert!(q.iter().all(|v| v.is_finite()), "{q:?}");
     println!(
@@ -482,27 +532,37 @@ fn soak() {
         "soak: OK cycles with a blocked recovery: {blocked_cycles}, of which {held_cycles} with the \
          fixtures holding each other named"
     );
+    culprits
+        .by_status
+        .sort_by(|a, b| a.0.cmp(b.0).then(b.2.cmp(&a.2)));
     let named: Vec<String> = culprits
-        .0
+        .by_status
         .iter()
-        .filter(|e| e.1 > 0)
-        .map(|(n, c)| format!("{n} {c}"))
+        .map(|(status, i, n)| format!("{status} {} {n}", culprits.names[*i]))
         .collect();
     println!(
-        "soak: cycles each fixture was named in: {}",
+        "soak: cycles each fixture was named in, by status: {}",
         named.join(", ")
     );
     println!(
         "soak: live heap bytes after warm-up {live_after_warm_up}, over the run {live_min}..{live_max}, \
-         peak {}; steady cycles {steady_cycles} with {steady_allocations} allocations, {excepted} \
+         at the end {live_at_end}, peak {}; steady cycles {steady_cycles} with {steady_allocations} allocations, {excepted} \
          cycles that added or replaced a fixture excepted",
         PEAK.load(Ordering::Relaxed)
     );
+    if steady_allocations > 0 {
+        let first: Option<Backtrace> = FIRST_STEADY.lock().ok().and_then(|mut f| f.take());
+        panic!(
+            "{steady_allocations} allocations in steady cycles (first: cycle and count \
+             {worst_allocating_cycle:?}); the first one's backtrace:\n{}",
+            first.map(|b| b.to_string()).unwrap_or_default()
+        );
+    }
     assert_eq!(
-        steady_allocations, 0,
-        "allocations in steady cycles (first: cycle and count {worst_allocating_cycle:?})"
+        live_at_end, live_after_warm_up,
+        "live heap bytes at the end (warm-up configuration) differ from those after warm-up"
     );
-    // Memory flat: live bytes stay within a fixed band of the warm-up level (fixtures come and go).
+    // And over the run, live bytes stay within a fixed band of the warm-up level (fixtures come and go).
     if live_max >= live_min {
         assert!(
             live_max - live_after_warm_up < 1 << 20,

@@ -6,10 +6,7 @@
 
 mod support;
 
-use support::arm::{ArmState, Q_HOME};
-use support::counting;
 use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
-use support::point_robot::point_state;
 use saw_controllers::fixtures::{
     CartesianLimits, CartesianRows, Cone, Cylinder, Damping, Follow, JointLimits, JointPosition,
     JointVelocityLimits, MeshForbiddenRegion, Plane, Polytope, Rcm, Sphere,
@@ -17,6 +14,9 @@ use saw_controllers::fixtures::{
 use saw_controllers::{
     ConstantFixture, Contact, Controller, Error, Mode, State, VfData, VfDataPiece,
 };
+use support::arm::{ArmState, Q_HOME};
+use support::counting;
+use support::point_robot::point_state;
 
 #[global_allocator]
 static GLOBAL: counting::Counting = counting::Counting;

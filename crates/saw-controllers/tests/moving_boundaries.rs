@@ -11,12 +11,12 @@
 
 mod support;
 
-use support::counting;
-use support::moving_frames::{Case, DURATION, Motion, RATE, Rig, V_MAX, cases, run, run_with};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use saw_controllers::fixtures::kit::Attached;
 use saw_controllers::fixtures::{Plane, Sphere};
 use saw_controllers::{Fixture, Mode};
+use support::counting;
+use support::moving_frames::{Case, DURATION, Motion, RATE, Rig, V_MAX, cases, run, run_with};
 
 #[global_allocator]
 static GLOBAL: counting::Counting = counting::Counting;
