@@ -1,5 +1,6 @@
 //! An independent audit of a solution, for tests and fuzzing: the promises every answer keeps, checked
-//! from the problem's data alone (2-norms computed without overflow, none of the solver's code).
+//! from the problem's data alone (each row scaled by its largest entry first, so that no norm or value
+//! overflows; none of the solver's code).
 //!
 //! - x is always finite (whatever the status);
 //! - an [`Status::Optimal`] answer has a finite objective and every row holds: its violation is at most 1e-7 (||a_i||_2 + |b_i|) + 1e-9 ||a_i||_2 ||x||_inf (the first term is
@@ -61,19 +62,38 @@ impl std::fmt::Display for AuditFailure {
     }
 }
 
-/// The 2-norm of row i of m, scaled by its largest entry so that it neither overflows nor underflows.
-fn row_norm(m: MatRef<'_, f64>, i: usize) -> f64 {
-    let big = (0..m.ncols()).fold(0.0f64, |a, j| a.max(m[(i, j)].abs()));
-    if big == 0.0 || !big.is_finite() {
-        return big;
+/// Row i of m and its right-hand side, divided by the largest of |a_ij| and |rhs_i| (when that is a
+/// positive, finite number) so that neither the row's 2-norm nor its value at z overflows or underflows:
+/// (a_i z - rhs_i, ||a_i||_2, |rhs_i|), all divided by the returned scale. The violation and its tolerance
+/// are both homogeneous of degree one in (a_i, rhs_i), so comparing them on the scaled row is the same
+/// test, and one that is well defined for every finite row.
+fn scaled_row(m: MatRef<'_, f64>, i: usize, rhs: f64, z: ColRef<'_, f64>) -> ScaledRow {
+    let big = (0..m.ncols()).fold(rhs.abs(), |a, j| a.max(m[(i, j)].abs()));
+    let scale = if big > 0.0 && big.is_finite() {
+        big
+    } else {
+        1.0
+    };
+    let (mut value, mut norm2) = (0.0, 0.0);
+    for j in 0..m.ncols() {
+        let a = m[(i, j)] / scale;
+        value += a * z[j];
+        norm2 += a * a;
     }
-    let s: f64 = (0..m.ncols()).map(|j| (m[(i, j)] / big).powi(2)).sum();
-    big * s.sqrt()
+    ScaledRow {
+        residual: value - rhs / scale,
+        norm: norm2.sqrt(),
+        rhs: (rhs / scale).abs(),
+        scale,
+    }
 }
 
-/// Row i of m times z.
-fn row_dot(m: MatRef<'_, f64>, i: usize, z: ColRef<'_, f64>) -> f64 {
-    (0..m.ncols()).map(|j| m[(i, j)] * z[j]).sum()
+/// A row of a constraint divided by `scale` ([`scaled_row`]).
+struct ScaledRow {
+    residual: f64,
+    norm: f64,
+    rhs: f64,
+    scale: f64,
 }
 
 /// Checks the promises above for `solution` of `problem`.
@@ -104,16 +124,20 @@ pub fn audit(problem: ProblemRef<'_>, solution: &Solution) -> Result<(), AuditFa
     let zmax = (0..n).fold(0.0f64, |a, j| a.max(z[j].abs()));
     let rows = |m: MatRef<'_, f64>, rhs: ColRef<'_, f64>, kind, eq: bool| {
         for i in 0..m.nrows() {
-            let r = row_dot(m, i, z) - rhs[i];
-            let violation = if eq { r.abs() } else { -r };
-            let na = row_norm(m, i);
-            let allowed = 1e-7 * (na + rhs[i].abs()) + 1e-9 * na * zmax;
+            let row = scaled_row(m, i, rhs[i], z);
+            let violation = if eq {
+                row.residual.abs()
+            } else {
+                -row.residual
+            };
+            let allowed = 1e-7 * (row.norm + row.rhs) + 1e-9 * row.norm * zmax;
             if violation.is_nan() || allowed.is_nan() || violation > allowed {
+                // Reported in the problem's own units.
                 return Err(AuditFailure::Violated {
                     kind,
                     index: i,
-                    violation,
-                    allowed,
+                    violation: violation * row.scale,
+                    allowed: allowed * row.scale,
                 });
             }
         }

@@ -213,3 +213,81 @@ fn found_tiny_row_with_subnormal_d() {
     )
     .unwrap();
 }
+
+/// Found by the `controller_cycle` target: a row with entries near 1e308 has a 2-norm that overflows, and
+/// the audit's tolerance 1e-7 (||a|| + |b|) + 1e-9 ||a|| ||x||_inf was then inf * 0 = NaN at x = 0, so a row
+/// that holds was reported violated. Each row is now scaled by its largest entry first: the tolerance is
+/// finite, a row that holds passes and one that is violated is still caught, in the problem's units.
+#[test]
+fn found_row_norm_overflow_gives_a_defined_tolerance() {
+    use faer::{Col, Mat};
+    use nmr_control_optimizer::audit::AuditFailure;
+    use nmr_control_optimizer::{Problem, Solution, Status};
+
+    let p = Problem::new(Mat::identity(2, 2), Col::zeros(2))
+        .with_inequalities(Mat::from_fn(1, 2, |_, _| 1e308), Col::zeros(1));
+    let at = |x: [f64; 2]| Solution {
+        status: Status::Optimal,
+        x: Col::from_fn(2, |j| x[j]),
+        objective: x[0] * x[0] + x[1] * x[1],
+        ..Solution::default()
+    };
+    // 1e308 (x0 + x1) >= 0 holds at these points (at [1, 1] the row's value itself overflows).
+    for x in [[0.0, 0.0], [1.0, -1.0], [1.0, 1.0], [1e-300, 0.0]] {
+        audit(p.as_ref(), &at(x)).unwrap_or_else(|e| panic!("x = {x:?}: {e}"));
+    }
+    // And is violated at these: reported with a finite tolerance.
+    for x in [[-1.0, 0.0], [-1e-6, 0.0]] {
+        match audit(p.as_ref(), &at(x)) {
+            Err(AuditFailure::Violated {
+                kind: "inequality",
+                index: 0,
+                violation,
+                allowed,
+            }) => {
+                assert!(violation > allowed, "x = {x:?}: {violation} <= {allowed}");
+                assert!(allowed.is_finite(), "x = {x:?}: tolerance {allowed}");
+            }
+            other => panic!("x = {x:?}: expected the row violated, got {other:?}"),
+        }
+    }
+    // An equality whose 2-norm overflows, holding at x = [0.5, 0.5].
+    let q = Problem::new(Mat::identity(2, 2), Col::zeros(2))
+        .with_equalities(Mat::from_fn(1, 2, |_, _| 1e308), Col::full(1, 1e308));
+    audit(q.as_ref(), &at([0.5, 0.5])).unwrap();
+    assert!(audit(q.as_ref(), &at([0.0, 0.0])).is_err());
+}
+
+/// Found by the `problem_bytes` target's long run: an inequality row [-1e308, -1e308] >= 1e-160 with an
+/// equality -1000 x0 + 1e-160 x1 = -1000 and C = [-3.9, -4], d = -4. The native solver reports `Optimal`
+/// at the unconstrained optimum x = (1, 0.025), where the row's value is -1.025e308 (it must be >= 0: the
+/// answer is x1 = -1). The second input, with bounds, is the row -x0 - 1e308 x1 - 0.9 x2 + 0.5 x3 >=
+/// -1e308 (x1 <= 1 to rounding) answered with x1 = 1.47. Open: the solver and its answer check (not the
+/// audit). Inputs: `fuzz/found/problem_bytes/active_set_inequality_at_1e308_ignored*.bin`.
+#[test]
+#[ignore = "open: the native solver ignores a row with entries -1e308 (issue 16 §2.1)"]
+fn found_active_set_ignores_an_inequality_at_1e308() {
+    check_problem_bytes(&[81, 3, 0, 0, 254, 254, 255, 247, 255, 247]).unwrap();
+    check_problem_bytes(&[
+        243, 33, 123, 33, 123, 128, 242, 254, 93, 243, 251, 104, 1, 0, 154, 59, 128, 242, 254, 243,
+        255, 201, 154, 59, 251, 104, 7, 0, 205, 238, 104, 168, 1, 1, 140, 137, 104, 104, 104, 104,
+        104, 0, 104, 104, 255,
+    ])
+    .unwrap();
+}
+
+/// Found by the `problem_bytes` target's long run: four variables, C of entries -4 and -1.43 (one of
+/// 1e-310), three inequalities of entries 1e-160, one equality [-4, 1e-160, -1e308, -1e308] x = 1e-160.
+/// The Clarabel backend reports `Optimal` with x2 + x3 = -0.24, the equality off by 2.4e307. Open: the
+/// Clarabel backend and its answer check. Input:
+/// `fuzz/found/problem_bytes/clarabel_equality_at_1e308_violated.bin`.
+#[test]
+#[ignore = "open: the Clarabel backend calls a violated equality at 1e308 optimal (issue 16 §2.1)"]
+fn found_clarabel_violates_an_equality_at_1e308() {
+    check_problem_bytes(&[
+        123, 252, 0, 0, 0, 0, 0, 0, 0, 77, 77, 77, 77, 77, 77, 77, 128, 255, 255, 255, 255, 255,
+        255, 255, 255, 255, 255, 255, 0, 0, 0, 0, 255, 254, 254, 255, 255, 133, 254, 255, 255, 255,
+        247, 247,
+    ])
+    .unwrap();
+}

@@ -44,23 +44,58 @@ pub enum Outcome {
 /// Checks that an error message is one a user can act on: not empty, at most one position, no number
 /// longer than 24 digits, no internal id (`...Id(3)`). Returns the message back or what is wrong with it.
 pub fn check_message(message: &str) -> Result<(), String> {
+    check_message_about(message, "")
+}
+
+/// [`check_message`] for a message about the file `input`: text that the file itself holds is the user's,
+/// echoed back, and is not held against the message: a quoted span (in backticks or double quotes) whose
+/// content the file holds, such as an unknown key `cons888...888traints` or one that holds "line 3", is
+/// left out of the checks, and so is a run of digits that the file holds (a fixture's name in the table).
+pub fn check_message_about(message: &str, input: &str) -> Result<(), String> {
     if message.trim().is_empty() {
         return Err("an empty error message".into());
     }
-    if message.matches("line ").count() > 1 {
+    let own = without_echoed_spans(message, input);
+    if own.matches("line ").count() > 1 {
         return Err(format!("the position is given more than once: {message}"));
     }
-    let mut run = 0usize;
-    for c in message.chars() {
-        run = if c.is_ascii_digit() { run + 1 } else { 0 };
-        if run > 24 {
-            return Err(format!("a number printed in full: {message}"));
-        }
+    let long_number = own
+        .split(|c: char| !c.is_ascii_digit())
+        .any(|digits| digits.len() > 24 && !input.contains(digits));
+    if long_number {
+        return Err(format!("a number printed in full: {message}"));
     }
-    if message.contains("Id(") {
+    if own.contains("Id(") {
         return Err(format!("an internal id instead of a name: {message}"));
     }
     Ok(())
+}
+
+/// `message` with the content of every quoted span that `input` holds (non-empty, in backticks or double
+/// quotes) left out.
+fn without_echoed_spans(message: &str, input: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(open) = rest.find(['`', '"']) {
+        let quote = rest.as_bytes()[open] as char;
+        out.push_str(&rest[..=open]);
+        let after = &rest[open + 1..];
+        match after.find(quote) {
+            Some(close) => {
+                let span = &after[..close];
+                if span.is_empty() || !input.contains(span) {
+                    out.push_str(span);
+                }
+                out.push(quote);
+                rest = &after[close + 1..];
+            }
+            None => {
+                rest = after;
+            }
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 /// Parses `data` as a scenario file, runs at most `max_cycles` cycles of it cycle by cycle with the
@@ -73,7 +108,7 @@ pub fn check_scenario_bytes(data: &[u8], max_cycles: usize) -> Result<Outcome, S
     let scenario = match Scenario::from_json(text, "fuzz") {
         Ok(s) => s,
         Err(e) => {
-            check_message(&e.to_string())?;
+            check_message_about(&e.to_string(), text)?;
             return Ok(Outcome::Refused(e));
         }
     };
@@ -85,7 +120,7 @@ pub fn check_scenario_bytes(data: &[u8], max_cycles: usize) -> Result<Outcome, S
     let mut sim = match Simulation::new(&scenario, &options) {
         Ok(sim) => sim,
         Err(e) => {
-            check_message(&e.to_string())?;
+            check_message_about(&e.to_string(), text)?;
             return Ok(Outcome::Refused(e));
         }
     };
@@ -125,7 +160,7 @@ pub fn check_scenario_bytes(data: &[u8], max_cycles: usize) -> Result<Outcome, S
         ran += 1;
         if let Err(e) = sim.apply() {
             let m = e.to_string();
-            check_message(&m)?;
+            check_message_about(&m, text)?;
             stopped = Some(m);
             break;
         }
@@ -136,8 +171,8 @@ pub fn check_scenario_bytes(data: &[u8], max_cycles: usize) -> Result<Outcome, S
         backend: None,
     };
     match run_scenario(&scenario, &options) {
-        Ok(r) => report_all(&r)?,
-        Err(e) => check_message(&e.to_string())?,
+        Ok(r) => report_all(&r, text)?,
+        Err(e) => check_message_about(&e.to_string(), text)?,
     }
     Ok(Outcome::Ran {
         cycles: ran,
@@ -151,11 +186,12 @@ fn contradiction(outcome: &CycleStatus) -> bool {
     matches!(outcome, CycleStatus::SolverFailed(s) if s.cisst_name().contains("CONTRADICTION"))
 }
 
-fn report_all(r: &RunResult) -> Result<(), String> {
+fn report_all(r: &RunResult, input: &str) -> Result<(), String> {
     let summary = Summary::of(r);
     let table = report::table(std::slice::from_ref(&summary));
     // The failure report in the table quotes the controller's wording, which may still hold an id.
-    check_message(&table.replace("Id(", "id(")).map_err(|e| format!("the table: {e}"))?;
+    check_message_about(&table.replace("Id(", "id("), input)
+        .map_err(|e| format!("the table: {e}"))?;
     let _ = report::csv_header(r);
     crate::plot::draw_to_string(r).map_err(|e| format!("the plot failed: {e}"))?;
     Ok(())

@@ -365,3 +365,52 @@ fn a_period_without_an_inverse_is_refused() {
     let (_, field, m) = refusal(&input("m03_conflict_dt_1e-310.json"));
     assert_eq!(field.as_deref(), Some("dt"), "{m}");
 }
+
+/// Found by the `scenario_file` target: an unknown field whose own name holds a run of 40 digits
+/// (`cons888...888traints`) was refused with a message that echoes the key, and the message check took
+/// the key's digits for "a number printed in full". Digits the file itself holds are the user's text; a
+/// long number the file does not hold (1e308 printed in 309 digits) is still caught.
+#[test]
+fn digits_echoed_from_the_file_are_not_a_number_printed_in_full() {
+    use osa_vf_example::fuzzing::{check_message, check_message_about};
+
+    let text = input("f01_digits_in_unknown_field.json");
+    let message = Scenario::from_json(&text, "f01").unwrap_err().to_string();
+    let digits = "8".repeat(40);
+    assert!(message.contains(&digits), "{message}");
+    check_message_about(&message, &text).unwrap();
+    assert!(matches!(
+        check_scenario_bytes(text.as_bytes(), CYCLES),
+        Ok(Outcome::Refused(_))
+    ));
+    // The same message about a file that does not hold those digits, and a bound printed in full.
+    assert!(check_message(&message).is_err());
+    let printed = format!("bound {:.0} is too large", 1e308);
+    assert!(check_message_about(&printed, &text.replace("0.49", "1e308")).is_err());
+}
+
+/// Found by the `scenario_file` target's long run: an unknown key that holds "line " (`...itline holds
+/// still...`), echoed by serde next to its position, was taken for a position given twice (f02-f04); a
+/// fixture named with a run of 36 digits, echoed in the report's table, for a number printed in full
+/// (f05). The user's own text is left out of the message checks; the program's own wording still is
+/// checked.
+#[test]
+fn the_files_own_text_echoed_back_is_not_held_against_the_message() {
+    use osa_vf_example::fuzzing::check_message_about;
+
+    for file in [
+        "f02_line_in_unknown_field.json",
+        "f03_line_in_unknown_field.json",
+        "f04_line_in_unknown_field.json",
+        "f05_digits_in_fixture_name.json",
+    ] {
+        let text = input(file);
+        check(file, text.clone().into_bytes());
+        if let Err(e) = Scenario::from_json(&text, "f") {
+            check_message_about(&e.to_string(), &text).unwrap();
+        }
+    }
+    let text = input("f02_line_in_unknown_field.json");
+    let twice = "unknown field at line 2 column 3 (line 2, column 3)";
+    assert!(check_message_about(twice, &text).is_err());
+}

@@ -126,3 +126,30 @@ fn every_extreme_in_every_value_is_safe() {
         }
     }
 }
+
+/// Found by the `controller_cycle` target's long run: a period of 1e300 s, where two or more fixtures'
+/// recoveries are blocked and the controller solves once more to name the fixtures that hold each other
+/// (the optimizer's solution is then that second solve's, as documented). The invariant compared the
+/// command with the optimizer's last solution ("the command is not the solver's x"); it now checks the
+/// command's own x and slacks against the cycle's tableau in that case.
+#[test]
+fn found_blocked_recoveries_at_a_period_of_1e300() {
+    found(include_bytes!(
+        "fuzz_support/found/blocked_recoveries_dt_1e300_a.bin"
+    ));
+    found(include_bytes!(
+        "fuzz_support/found/blocked_recoveries_dt_1e300_b.bin"
+    ));
+}
+
+/// Found by the `controller_cycle` target's long run (release build, no debug assertions): at a period of
+/// 1e300 s a cycle is OK while inequality row 1 of its tableau is violated by 2e298 (allowed 4e291). With
+/// debug assertions (this test) the solver's own invariant checks stop that cycle safely, so this test
+/// passes; the release-build failure is open on the solver's side (reproduce with the fuzz binary on
+/// `fuzz/found/controller_cycle/ok_row_violated_dt_1e300.bin`).
+#[test]
+fn found_ok_cycle_with_a_violated_row_at_a_period_of_1e300() {
+    found(include_bytes!(
+        "fuzz_support/found/ok_row_violated_dt_1e300.bin"
+    ));
+}

@@ -340,7 +340,27 @@ pub fn check_cycle(c: &mut Controller) -> Result<(), String> {
         return Ok(());
     }
     let x: Vec<f64> = command.x().to_vec();
+    let slacks: Vec<f64> = command.slacks().to_vec();
+    let objective = command.objective();
+    let second_solve = command.report().blocked_recoveries().len() >= 2;
     let problem = c.to_problem().map_err(|e| format!("to_problem: {e}"))?;
+    if second_solve {
+        // The controller solved once more to name the fixtures that block each other: the optimizer's
+        // solution is that solve's, the command the cycle's first solve's (its x and slacks), which must
+        // hold the cycle's tableau (the slack limits are restored after the second solve).
+        let z = faer::Col::from_fn(x.len() + slacks.len(), |i| {
+            if i < x.len() {
+                x[i]
+            } else {
+                slacks[i - x.len()]
+            }
+        });
+        if !objective.is_finite() {
+            return Err(format!("ok with the objective {objective}"));
+        }
+        return rows_hold(problem.as_ref(), z.as_ref())
+            .map_err(|e| format!("ok (blocked recoveries) but the tableau does not hold: {e}"));
+    }
     let solution = c.optimizer().solution();
     let z = solution.x.as_ref();
     if z.nrows() < x.len() || (0..x.len()).any(|i| z[i] != x[i]) {
