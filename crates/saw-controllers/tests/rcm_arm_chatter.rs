@@ -1,9 +1,9 @@
 //! Rcm on the test arm (7 joints, the Panda's kinematics) at 20 ms with a moving target (issue 16 §1.6:
 //! "Rcm reverses 197 times in 400 cycles by up to 0.1 mm"): the tip follows a circle while the shaft
 //! pivots about a centre 10 cm up the shaft from the tip.
-mod common;
+mod support;
 
-use common::{Q_HOME, arm_kinematics};
+use support::arm::{Q_HOME, arm_kinematics};
 use nalgebra::{Isometry3, Vector3};
 use saw_controllers::fixtures::{CartesianRows, Damping, Follow, Rcm};
 use saw_controllers::{Controller, JointState, Kinematics, Mode, State};
