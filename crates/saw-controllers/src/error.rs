@@ -1,5 +1,6 @@
 //! Misuse of the fixture layer: unknown names, invalid parameters, non-finite state.
 
+use std::borrow::Cow;
 use std::sync::Arc;
 
 /// Errors of set-up (unknown names, invalid parameters) and of a cycle (non-finite state, optimizer misuse).
@@ -43,8 +44,9 @@ pub enum Error {
         fixture: &'static str,
         /// The parameter.
         parameter: &'static str,
-        /// Why it is rejected.
-        why: &'static str,
+        /// Why it is rejected: a fixed text, or one made at run time (`format!(..).into()`), e.g. a fixture
+        /// of your own that names the value it refused.
+        why: Cow<'static, str>,
     },
     /// A fixture read state holding a NaN or an infinity, or produced such a row.
     #[error("non-finite value in {what}")]

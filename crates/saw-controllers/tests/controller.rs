@@ -136,7 +136,7 @@ impl Fixture for Failing {
         Err(Error::InvalidParameter {
             fixture: "Failing",
             parameter: "always",
-            why: "fails on purpose",
+            why: "fails on purpose".into(),
         })
     }
 }

@@ -116,7 +116,7 @@ impl VfData {
             return Err(Error::InvalidParameter {
                 fixture: "VfData",
                 parameter: "slack_limits",
-                why: "must be non-negative (+inf allowed)",
+                why: "must be non-negative (+inf allowed)".into(),
             });
         }
         self.slack_costs.clear();
@@ -226,7 +226,7 @@ impl VfData {
                 return Err(Error::InvalidParameter {
                     fixture: "VfData",
                     parameter: "slack_index",
-                    why: "a piece's slack index is not one of the data's slacks",
+                    why: "a piece's slack index is not one of the data's slacks".into(),
                 });
             }
         }
