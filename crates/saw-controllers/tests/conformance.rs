@@ -15,7 +15,7 @@ use saw_controllers::fixtures::{
 use support::arm::Q_HOME;
 use support::conformance::{
     ARM, FLANGE, FLANGE_AND_SENSOR, FLANGE_AND_TARGET, Quantity, error, error_within,
-    fixture_conformance, gap, gap_of_rows, reexported_fixtures,
+    fixture_conformance, gap, gap_of_row_sum, gap_of_rows, reexported_fixtures,
 };
 
 /// The gain every fixture that has one is given (the finite-difference check divides by it).
@@ -272,9 +272,10 @@ fixture_conformance! {
                 .unwrap()
                 .with_gain(0.0),
         },
-        // The polygon turns with the shaft every cycle: only its tangent face (row 0) is the gradient of its
-        // right-hand side; regions_rcm.rs checks every face against the polygon held still.
-        rows: gap_of_rows(K, |i, _| i == 0),
+        // The polygon turns with the shaft every cycle (a vertex at the nearest point): no face alone is the
+        // gradient of its right-hand side, the two faces at the vertex (rows 0 and m - 1) together are;
+        // regions_rcm.rs checks every face against the polygon held still.
+        rows: gap_of_row_sum(K, |i, m| i == 0 || i + 1 == m),
         reads: FLANGE,
     }
     sphere: Sphere {

@@ -3,10 +3,10 @@
 //! pivots about a centre 10 cm up the shaft from the tip.
 mod support;
 
-use support::arm::{Q_HOME, arm_kinematics};
 use nalgebra::{Isometry3, Vector3};
 use saw_controllers::fixtures::{CartesianRows, Damping, Follow, Rcm};
 use saw_controllers::{Controller, JointState, Kinematics, Mode, State};
+use support::arm::{Q_HOME, arm_kinematics};
 
 const DT: f64 = 0.02;
 const TOL: f64 = 0.002;
@@ -132,20 +132,23 @@ fn run(rcm: bool, gain: f64) -> (Vec<Vector3<f64>>, f64) {
 
 /// Issue 16 §1.6 on the arm. Without the RCM the tip's steps reverse only where the circle's own x and y
 /// components cross zero; the RCM may shift such a crossing by a cycle, so it may add at most 8 (one per
-/// crossing of a 2 s turn's x and y, twice over the run) reversals larger than 1 µm. Open: the offset's overshoot past the tolerance (the arm's
-/// second-order error against the re-linearised rows, the face-0 row active every cycle) swings from
-/// cycle to cycle and the tip zigzags along the shaft.
+/// crossing of a 2 s turn's x and y, twice over the run) reversals larger than 1 µm. The polygon is
+/// inscribed with a vertex at the nearest point, so the predicted offset never passes the tolerance; what
+/// remains is the documented second-order term |c - p_t| phi^2 / 2, the shaft turning by at most
+/// phi = (tip step cap) / DEPTH per cycle.
 #[test]
-#[ignore = "open: issue 16 §1.6, the RCM chatters on the arm at 20 ms (not fixed in this session)"]
 fn rcm_adds_no_reversals_on_the_arm_at_20_ms() {
     let floor = 1e-6;
     let (free, _) = run(false, 1.0);
     let (n_free, _, _) = reversals(&free, floor);
     let (held, max_e) = run(true, 1.0);
     let (n, nz, size) = reversals(&held, floor);
+    let phi = 0.1 * DT / DEPTH;
+    let linearisation = DEPTH * phi * phi / 2.0;
     assert!(
-        n <= n_free + 8,
+        n <= n_free + 8 && max_e <= TOL + linearisation,
         "{n} reversals ({nz} along z) with the RCM, {n_free} without; largest back-and-forth along z {size:e} m; \
-         largest offset {max_e:e} m"
+         largest offset {max_e:e} m (allowed {:e})",
+        TOL + linearisation
     );
 }

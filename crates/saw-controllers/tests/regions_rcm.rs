@@ -58,9 +58,11 @@ fn polygon_rows_match_finite_differences() {
         let s = tip(&q).1;
         let e1 = e.normalize();
         let e2 = s.cross(&e1);
-        let rho0 = tol; // circumscribed, face 0 tangent at the nearest point
+        // Inscribed, a vertex at the nearest point: faces at (2 i + 1) pi / m from it, apothem tol cos(pi / m).
+        let half = PI / sides as f64;
+        let rho0 = tol * half.cos();
         for i in 0..sides {
-            let th = 2.0 * PI * i as f64 / sides as f64;
+            let th = (2 * i + 1) as f64 * half;
             let u = e1 * th.cos() + e2 * th.sin();
             let g = gradient(|q| u.dot(&shaft_offset(q, &r)), &q, 1e-6);
             let minus_g: Vec<f64> = g.iter().map(|x| -x).collect();
@@ -77,6 +79,17 @@ fn polygon_rows_match_finite_differences() {
                 (f.b[i] - want).abs() < 1e-12,
                 "row {i}: {} vs {want}",
                 f.b[i]
+            );
+        }
+        // The two faces at the vertex sum to 2 cos(pi / m) times the offset's radial row: together they
+        // are the gradient of their gaps' sum, 2 (rho0 - cos(pi / m) |e|), turning polygon included.
+        let radial = gradient(|q| shaft_offset(q, &r).norm(), &q, 1e-6);
+        for j in 0..7 {
+            let sum = f.a[0][j] + f.a[sides - 1][j];
+            let want = -2.0 * half.cos() * radial[j];
+            assert!(
+                (sum - want).abs() < 1e-8 * (1.0 + want.abs()),
+                "vertex faces, column {j}: {sum} vs {want}"
             );
         }
     }
@@ -97,11 +110,12 @@ fn tessellation_uses_the_exact_pi() {
             let sum: f64 = f.a.iter().map(|row| row[j]).sum();
             assert!(sum.abs() < 1e-13, "{sides} sides: column {j} sums to {sum}");
         }
-        // rhs_i = -(rho0 - |e| cos(2 pi i / m)): the cosines are exact.
-        let rho0 = 0.002;
+        // rhs_i = -(rho0 - |e| cos((2 i + 1) pi / m)), rho0 = tol cos(pi / m): the cosines are exact.
+        let half = PI / sides as f64;
+        let rho0 = 0.002 * half.cos();
         for i in 0..sides {
             let c = (f.b[i] + rho0) / 0.001;
-            let want = (2.0 * PI * i as f64 / sides as f64).cos();
+            let want = ((2 * i + 1) as f64 * half).cos();
             assert!(
                 (c - want).abs() < 1e-9,
                 "{sides} sides, row {i}: {c} vs {want}"
@@ -167,14 +181,14 @@ fn velocity_mode_and_slack() {
     }
     assert_eq!(vel.b, inc.b);
     assert_eq!((inc.slack_costs[0], inc.slack_limits[0]), (10.0, 0.002));
-    // Shaft exactly through the centre: a fixed basis, finite rows, rhs = -rho0.
+    // Shaft exactly through the centre: a fixed basis, finite rows, rhs = -rho0 = -tol cos(pi / 6).
     let r0 = centre(&q, 0.0);
     let mut rcm = Rcm::new("tool", Vector3::z(), r0, 6, 0.001).unwrap();
     rcm.initialize(&arm.state).unwrap();
     let f = fixture_rows(&mut rcm, &arm.state, Mode::JointIncrement, dt).unwrap();
     assert!(f.a.iter().flatten().all(|x| x.is_finite()));
     for b in f.b {
-        assert!((b + 0.001).abs() < 1e-12);
+        assert!((b + 0.001 * (PI / 6.0).cos()).abs() < 1e-12);
     }
 }
 
@@ -280,9 +294,10 @@ fn closed_loop_shaft_pivots_about_the_centre() {
         .unwrap()
         .with_gain(0.5)
         .unwrap();
-    // Documented tolerance: |c - p_t| phi^2 / 2 with phi ~ 0.02 rad per cycle (2 mm at 10 cm): 2e-5, plus
-    // the circumscribed polygon's |de_t|^2 / (2 tol) for the offset's tangential change per cycle.
-    let (travelled, _, _) = pivot_loop(rcm, Mode::JointIncrement, 1000, tol + 1.5e-4);
+    // Documented tolerance: |c - p_t| phi^2 / 2 with phi ~ 0.02 rad per cycle (2 mm at 10 cm): 2e-5,
+    // settling at that divided by the gain (4e-5), and a margin for the arm's own nonlinearity; the
+    // inscribed polygon adds nothing (its predicted offset stays within tol).
+    let (travelled, _, _) = pivot_loop(rcm, Mode::JointIncrement, 1000, tol + 6e-5);
     assert!(travelled > 0.04, "the tip moved {travelled}");
 }
 

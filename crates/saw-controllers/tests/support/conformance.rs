@@ -157,8 +157,14 @@ pub type RowSet = fn(usize, usize) -> bool;
 #[derive(Debug, Clone, Copy)]
 pub enum Quantity {
     /// Damper rows of a gap (region or limit) with gain k: a = -(1/k) db/dq, for the rows of A and E in
-    /// the row set.
-    Gap { gain: f64, tol: f64, rows: RowSet },
+    /// the row set (`summed`: for the sum of those rows, the faces of a polygon turned with the point
+    /// whose turn cancels only in their sum).
+    Gap {
+        gain: f64,
+        tol: f64,
+        rows: RowSet,
+        summed: bool,
+    },
     /// Guidance rows of an error with gain k: C = -(1/k) dd/dq.
     Error { gain: f64, tol: f64 },
     /// Rows whose right-hand side is no function of the configuration (a commanded velocity, a damping, a
@@ -172,6 +178,7 @@ pub fn gap(gain: f64) -> Quantity {
         gain,
         tol: 1e-6,
         rows: |_, _| true,
+        summed: false,
     }
 }
 
@@ -182,6 +189,18 @@ pub fn gap_of_rows(gain: f64, rows: RowSet) -> Quantity {
         gain,
         tol: 1e-6,
         rows,
+        summed: false,
+    }
+}
+
+/// Damper rows of gain k whose sum over `rows` (not each row) is the derivative of their right-hand sides'
+/// sum: the faces at the vertex of a polygon turned with the point every cycle.
+pub fn gap_of_row_sum(gain: f64, rows: RowSet) -> Quantity {
+    Quantity::Gap {
+        gain,
+        tol: 1e-6,
+        rows,
+        summed: true,
     }
 }
 
@@ -271,9 +290,14 @@ pub fn assert_rows_match_finite_differences(
     build: &dyn Fn(&Placement) -> Box<dyn Fixture>,
     quantity: Quantity,
 ) {
-    let (gain, tol, objective, selected): (f64, f64, bool, RowSet) = match quantity {
-        Quantity::Gap { gain, tol, rows } => (gain, tol, false, rows),
-        Quantity::Error { gain, tol } => (gain, tol, true, |_, _| true),
+    let (gain, tol, objective, selected, summed): (f64, f64, bool, RowSet, bool) = match quantity {
+        Quantity::Gap {
+            gain,
+            tol,
+            rows,
+            summed,
+        } => (gain, tol, false, rows, summed),
+        Quantity::Error { gain, tol } => (gain, tol, true, |_, _| true, false),
         Quantity::None(why) => {
             // Nothing to differentiate: the right-hand side must indeed not depend on q.
             let a = rows(build, &Q_HOME, &Q_HOME, Mode::JointIncrement, 0.01);
@@ -336,8 +360,18 @@ pub fn assert_rows_match_finite_differences(
                 .map(|(_, r)| r)
                 .collect()
         };
+        let sum = |m: Vec<Vec<f64>>| -> Vec<Vec<f64>> {
+            if summed {
+                vec![m.iter().fold(vec![0.0; 7], |acc, r| {
+                    acc.iter().zip(r).map(|(a, b)| a + b).collect()
+                })]
+            } else {
+                m
+            }
+        };
         let (coefficients, fd) = (keep(coefficients), keep(fd));
         assert!(!coefficients.is_empty(), "{name}: no row selected");
+        let (coefficients, fd) = (sum(coefficients), sum(fd));
         largest = fd.iter().flatten().fold(largest, |m, v| m.max(v.abs()));
         let what = format!("{name} at {q:?}: rows vs -(1/k) d(rhs)/dq");
         assert_rows(&coefficients, &fd, tol, &what);
