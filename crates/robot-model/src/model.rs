@@ -16,6 +16,11 @@ impl LinkId {
     pub fn index(self) -> usize {
         self.0
     }
+
+    /// The id of the link at `index` in [`Model::links`] (checked when used).
+    pub fn from_index(index: usize) -> LinkId {
+        LinkId(index)
+    }
 }
 
 /// A link: its name, where it hangs in the tree and its collision bodies.
