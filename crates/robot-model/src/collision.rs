@@ -112,7 +112,9 @@ pub(crate) fn collision_bodies(link: &urdf_rs::Link) -> Result<Vec<CollisionBody
                     if !scale.iter().all(|v| v.is_finite() && *v != 0.0) {
                         return Err(link_error(
                             &link.name,
-                            format!("collision {i}: mesh scale {scale:?} must be finite and non-zero"),
+                            format!(
+                                "collision {i}: mesh scale {scale:?} must be finite and non-zero"
+                            ),
                         ));
                     }
                     Shape::Mesh {

@@ -48,11 +48,7 @@ impl Model {
 
     /// Forward kinematics: every link's pose in the base frame at joint positions `q`, into `poses` (one per
     /// link, [`link_poses`](Self::link_poses)). No allocation.
-    pub fn forward_kinematics(
-        &self,
-        q: &[f64],
-        poses: &mut [Isometry3<f64>],
-    ) -> Result<(), Error> {
+    pub fn forward_kinematics(&self, q: &[f64], poses: &mut [Isometry3<f64>]) -> Result<(), Error> {
         self.check_joint_vector("joint positions", q)?;
         self.check_poses(poses)?;
         for (i, node) in self.nodes.iter().enumerate() {

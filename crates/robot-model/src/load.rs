@@ -64,10 +64,16 @@ impl Model {
                 return Err(joint_error(&j.name, "defined twice"));
             }
             let parent = *link_index.get(j.parent.link.as_str()).ok_or_else(|| {
-                joint_error(&j.name, format!("parent link {:?} is not in the URDF", j.parent.link))
+                joint_error(
+                    &j.name,
+                    format!("parent link {:?} is not in the URDF", j.parent.link),
+                )
             })?;
             let child = *link_index.get(j.child.link.as_str()).ok_or_else(|| {
-                joint_error(&j.name, format!("child link {:?} is not in the URDF", j.child.link))
+                joint_error(
+                    &j.name,
+                    format!("child link {:?} is not in the URDF", j.child.link),
+                )
             })?;
             if let Some(other) = parent_joint[child] {
                 return Err(link_error(
@@ -226,7 +232,9 @@ fn movable_kind(j: &urdf_rs::Joint) -> Result<Option<JointKind>, Error> {
         urdf_rs::JointType::Prismatic => Ok(Some(JointKind::Prismatic)),
         ref other => Err(joint_error(
             &j.name,
-            format!("is {other:?}: only revolute, continuous, prismatic and fixed joints are supported"),
+            format!(
+                "is {other:?}: only revolute, continuous, prismatic and fixed joints are supported"
+            ),
         )),
     }
 }
@@ -313,7 +321,10 @@ fn resolve_mimic(
         offset += multiplier * b;
         multiplier *= a;
         at = *joint_index.get(m.joint.as_str()).ok_or_else(|| {
-            joint_error(&j.name, format!("mimics {:?}, which is not a joint of the URDF", m.joint))
+            joint_error(
+                &j.name,
+                format!("mimics {:?}, which is not a joint of the URDF", m.joint),
+            )
         })?;
     }
     Err(joint_error(name, "its mimic chain is a cycle"))

@@ -168,5 +168,4 @@ impl Model {
             *qi = qi.clamp(j.lower, j.upper);
         }
     }
-
 }

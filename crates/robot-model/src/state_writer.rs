@@ -179,8 +179,13 @@ impl StateWriter {
     fn check(&self, model: &Model, state: &State) -> Result<(), Error> {
         if state.layout() != self.layout {
             return Err(Error::Kinematics {
-                kinematics: self.entries.first().map(|e| e.name.clone()).unwrap_or_default(),
-                message: "the state's layout changed since the writer was made: make it again".into(),
+                kinematics: self
+                    .entries
+                    .first()
+                    .map(|e| e.name.clone())
+                    .unwrap_or_default(),
+                message: "the state's layout changed since the writer was made: make it again"
+                    .into(),
             });
         }
         if model.num_links() != self.links || model.dof() != self.dof {

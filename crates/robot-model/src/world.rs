@@ -62,7 +62,12 @@ impl World {
         if name.is_empty() || name.contains('/') {
             return Err(bad("a robot's name is non-empty and has no '/'"));
         }
-        if self.model.robots.iter().any(|r| r.name == name || r.name.starts_with(&format!("{name}/"))) {
+        if self
+            .model
+            .robots
+            .iter()
+            .any(|r| r.name == name || r.name.starts_with(&format!("{name}/")))
+        {
             return Err(bad("is already in the world"));
         }
         let finite = base.translation.vector.iter().all(|v| v.is_finite())

@@ -44,9 +44,15 @@ fn check(model: &Model, seed: u64, samples: usize) -> f64 {
             let t = model.link_pose(&q, link).unwrap();
             assert!((t.translation.vector - poses[i].translation.vector).norm() < 1e-13);
             assert!(t.rotation.angle_to(&poses[i].rotation) < 1e-13);
-            let local = Point3::new(rng.range(-0.2, 0.2), rng.range(-0.2, 0.2), rng.range(-0.2, 0.2));
+            let local = Point3::new(
+                rng.range(-0.2, 0.2),
+                rng.range(-0.2, 0.2),
+                rng.range(-0.2, 0.2),
+            );
             let world = poses[i] * local;
-            model.point_jacobian(&poses, link, &world, &mut jac).unwrap();
+            model
+                .point_jacobian(&poses, link, &world, &mut jac)
+                .unwrap();
             for j in 0..model.dof() {
                 let (v, w) = derivative(model, &q, j, link, &local);
                 for k in 0..3 {
@@ -57,13 +63,17 @@ fn check(model: &Model, seed: u64, samples: usize) -> f64 {
             }
         }
     }
-    eprintln!("{}: worst |J - finite difference| = {worst:e}", model.name());
+    eprintln!(
+        "{}: worst |J - finite difference| = {worst:e}",
+        model.name()
+    );
     worst
 }
 
-/// Finite differences cannot reach the analytic Jacobians' 1e-12 (their round-off is about 1e-13 / h);
-/// 1e-9 is what a 4th-order difference with h = 1e-3 resolves.
-const FD_TOLERANCE: f64 = 1e-9;
+/// What a 4th-order difference with h = 1e-3 resolves: its truncation error is O(h^4) and its round-off
+/// about 1e-16 / h times the poses' scale, so it cannot check the analytic Jacobians to 1e-12 everywhere
+/// (the oracle test against `k` does).
+const FD_TOLERANCE: f64 = 1e-10;
 
 #[test]
 fn panda_point_jacobians_match_finite_differences() {

@@ -45,8 +45,12 @@ fn a_two_arm_cycle_does_not_allocate() {
     let n = world.dof();
     let mut state = State::new();
     state.add_joint_state(JointState::new("arms", n)).unwrap();
-    state.add_kinematics(Kinematics::new("left_tool", "arms", n)).unwrap();
-    state.add_kinematics(Kinematics::new("right_elbow", "arms", n)).unwrap();
+    state
+        .add_kinematics(Kinematics::new("left_tool", "arms", n))
+        .unwrap();
+    state
+        .add_kinematics(Kinematics::new("right_elbow", "arms", n))
+        .unwrap();
     let writer = StateWriter::new(
         &world,
         &state,

@@ -36,7 +36,10 @@ fn two_arms_are_each_arm_at_its_base() {
     assert_eq!(world.joint_index("left/panda_joint7").unwrap(), 6);
     let robots = world.robots();
     assert_eq!(robots.len(), 2);
-    assert_eq!((robots[1].name.as_str(), robots[1].joints.clone()), ("right", 7..14));
+    assert_eq!(
+        (robots[1].name.as_str(), robots[1].joints.clone()),
+        ("right", 7..14)
+    );
     assert_eq!(robots[1].links, 9..18);
     assert_eq!(robots[1].base, right);
 
@@ -53,10 +56,13 @@ fn two_arms_are_each_arm_at_its_base() {
             for (i, link) in arm.links().iter().enumerate() {
                 let id = world.link_id(&format!("{name}/{}", link.name)).unwrap();
                 let expect = base * ap[i];
-                assert!((wp[id.index()].translation.vector - expect.translation.vector).norm() < 1e-12);
+                assert!(
+                    (wp[id.index()].translation.vector - expect.translation.vector).norm() < 1e-12
+                );
                 assert!(wp[id.index()].rotation.angle_to(&expect.rotation) < 1e-12);
                 world.link_jacobian(&wp, id, &mut wj).unwrap();
-                arm.link_jacobian(&ap, robot_model::LinkId::from_index(i), &mut aj).unwrap();
+                arm.link_jacobian(&ap, robot_model::LinkId::from_index(i), &mut aj)
+                    .unwrap();
                 for c in 0..14 {
                     for r in (0..6).step_by(3) {
                         let w = wj.fixed_view::<3, 1>(r, c).into_owned();
@@ -66,7 +72,11 @@ fn two_arms_are_each_arm_at_its_base() {
                         } else {
                             nalgebra::Vector3::zeros()
                         };
-                        assert!((w - expect).norm() < 1e-12, "{name} {}: column {c}", link.name);
+                        assert!(
+                            (w - expect).norm() < 1e-12,
+                            "{name} {}: column {c}",
+                            link.name
+                        );
                     }
                 }
             }
@@ -82,8 +92,14 @@ fn robot_names_are_checked() {
         w.clone().add("a", &arm, Isometry3::identity()),
         Err(Error::Robot { robot, .. }) if robot == "a"
     ));
-    assert!(matches!(w.clone().add("x/y", &arm, Isometry3::identity()), Err(Error::Robot { .. })));
-    assert!(matches!(w.clone().add("", &arm, Isometry3::identity()), Err(Error::Robot { .. })));
+    assert!(matches!(
+        w.clone().add("x/y", &arm, Isometry3::identity()),
+        Err(Error::Robot { .. })
+    ));
+    assert!(matches!(
+        w.clone().add("", &arm, Isometry3::identity()),
+        Err(Error::Robot { .. })
+    ));
     let nan = Isometry3::translation(f64::NAN, 0.0, 0.0);
     assert!(matches!(w.add("b", &arm, nan), Err(Error::Robot { robot, .. }) if robot == "b"));
 }

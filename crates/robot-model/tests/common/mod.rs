@@ -6,7 +6,10 @@ use robot_model::Model;
 
 /// The second test robot's file: a torso with two arms (a tree, a prismatic lift, continuous and mimic
 /// joints).
-pub const TORSO_PATH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/assets/torso_two_arms.urdf");
+pub const TORSO_PATH: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/assets/torso_two_arms.urdf"
+);
 /// The shipped Panda's file.
 pub const PANDA_PATH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/panda_arm.urdf");
 
