@@ -4,7 +4,8 @@
 //! The library part runs a scenario headless ([`run_scenario`]); the binary adds the CLI, the live
 //! progress line, the table, the CSV log and the SVG plots.
 //!
-//! - [`robot`]: URDF -> forward kinematics and the geometric Jacobian, into caller storage.
+//! - [`robot`]: the tool's link on the `robot-model` crate's URDF model: its frame and Jacobian, into caller
+//!   storage.
 //! - [`scenario`]: the JSON scenario files (`examples/scenarios/*.json`).
 //! - [`build`]: scenario constraints -> the fixture library's fixtures, added to a controller.
 //! - [`sim`]: the loop ([`Simulation`]: one cycle at a time, for benchmarks); [`boundary`]: the boundaries measured independently of the fixtures' rows.

@@ -87,7 +87,7 @@ pub enum Error {
         /// The size given.
         found: usize,
     },
-    /// A point given for a Jacobian that is not finite.
+    /// A point (or tip offset) given for a Jacobian that is not finite.
     #[error("point {0:?} is not finite")]
     NonFinitePoint([f64; 3]),
     /// A state kinematics the model is asked to fill is missing or does not fit the model.

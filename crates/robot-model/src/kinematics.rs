@@ -103,37 +103,64 @@ impl Model {
     ) -> Result<(), Error> {
         self.check_poses(poses)?;
         self.check_link(link)?;
+        self.check_columns(jacobian)?;
+        if !point.coords.iter().all(|v| v.is_finite()) {
+            return Err(Error::NonFinitePoint([point.x, point.y, point.z]));
+        }
+        jacobian.fill(0.0);
+        let mut at = Some(link);
+        while let Some(l) = at {
+            add_columns(&self.nodes[l.0], &poses[l.0], &point.coords, jacobian);
+            at = self.links[l.0].parent;
+        }
+        Ok(())
+    }
+
+    /// The pose of the frame `tip` (in the link frame) on `link` at `q`, into `frame`, and its Jacobian at
+    /// the frame's origin, into `jacobian` (6 x n), without a link-pose buffer: for a caller that needs one
+    /// frame (a serial arm's tool). It walks the link's path twice: up, composing the link's pose, then up
+    /// again, recovering each ancestor's pose from its child's (T_parent = T_child (origin motion)^-1).
+    /// No allocation.
+    pub fn frame_jacobian(
+        &self,
+        q: &[f64],
+        link: LinkId,
+        tip: &Isometry3<f64>,
+        frame: &mut Isometry3<f64>,
+        jacobian: &mut Matrix6xX<f64>,
+    ) -> Result<(), Error> {
+        self.check_joint_vector("joint positions", q)?;
+        self.check_link(link)?;
+        self.check_columns(jacobian)?;
+        let finite = tip.translation.vector.iter().all(|v| v.is_finite())
+            && tip.rotation.coords.iter().all(|v| v.is_finite());
+        if !finite {
+            let t = tip.translation.vector;
+            return Err(Error::NonFinitePoint([t.x, t.y, t.z]));
+        }
+        let mut pose = self.link_pose(q, link)?;
+        *frame = pose * tip;
+        let p = frame.translation.vector;
+        jacobian.fill(0.0);
+        let mut at = Some(link);
+        while let Some(l) = at {
+            let node = &self.nodes[l.0];
+            add_columns(node, &pose, &p, jacobian);
+            at = self.links[l.0].parent;
+            if at.is_some() {
+                pose *= (node.origin * motion(node, q)).inverse();
+            }
+        }
+        Ok(())
+    }
+
+    fn check_columns(&self, jacobian: &Matrix6xX<f64>) -> Result<(), Error> {
         if jacobian.ncols() != self.dof() {
             return Err(Error::Storage {
                 what: "Jacobian columns",
                 expected: self.dof(),
                 found: jacobian.ncols(),
             });
-        }
-        if !point.coords.iter().all(|v| v.is_finite()) {
-            return Err(Error::NonFinitePoint([point.x, point.y, point.z]));
-        }
-        jacobian.fill(0.0);
-        let p = point.coords;
-        let mut at = Some(link);
-        while let Some(l) = at {
-            let node = &self.nodes[l.0];
-            if let Some(c) = node.coordinate {
-                let pose = &poses[l.0];
-                let (lin, ang) = match node.motion {
-                    Motion::Fixed => (Vector3::zeros(), Vector3::zeros()),
-                    Motion::Rotation(a) => {
-                        let z = pose.rotation * a.into_inner();
-                        (z.cross(&(p - pose.translation.vector)), z)
-                    }
-                    Motion::Translation(a) => (pose.rotation * a.into_inner(), Vector3::zeros()),
-                };
-                for k in 0..3 {
-                    jacobian[(k, c.column)] += c.scale * lin[k];
-                    jacobian[(3 + k, c.column)] += c.scale * ang[k];
-                }
-            }
-            at = self.links[l.0].parent;
         }
         Ok(())
     }
@@ -158,6 +185,30 @@ impl Model {
             });
         }
         Ok(())
+    }
+}
+
+/// Adds the columns of the joint into `node` (its child link at `pose`) for the point `p`.
+fn add_columns(
+    node: &Node,
+    pose: &Isometry3<f64>,
+    p: &Vector3<f64>,
+    jacobian: &mut Matrix6xX<f64>,
+) {
+    let Some(c) = node.coordinate else {
+        return;
+    };
+    let (lin, ang) = match node.motion {
+        Motion::Fixed => return,
+        Motion::Rotation(a) => {
+            let z = pose.rotation * a.into_inner();
+            (z.cross(&(p - pose.translation.vector)), z)
+        }
+        Motion::Translation(a) => (pose.rotation * a.into_inner(), Vector3::zeros()),
+    };
+    for k in 0..3 {
+        jacobian[(k, c.column)] += c.scale * lin[k];
+        jacobian[(3 + k, c.column)] += c.scale * ang[k];
     }
 }
 

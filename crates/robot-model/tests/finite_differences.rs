@@ -34,6 +34,8 @@ fn check(model: &Model, seed: u64, samples: usize) -> f64 {
     let mut rng = Rng(seed);
     let mut poses = model.link_poses();
     let mut jac = Matrix6xX::zeros(model.dof());
+    let mut tip_jac = Matrix6xX::<f64>::zeros(model.dof());
+    let mut frame = Isometry3::<f64>::identity();
     let mut worst: f64 = 0.0;
     for _ in 0..samples {
         let q = rng.config(model);

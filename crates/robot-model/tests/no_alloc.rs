@@ -78,6 +78,17 @@ fn a_two_arm_cycle_does_not_allocate() {
         writer
             .write_with_velocities(&world, &poses, &qdot, &mut state)
             .unwrap();
+        let mut frame = Isometry3::identity();
+        world
+            .frame_jacobian(
+                &q,
+                link,
+                &Isometry3::translation(0.0, 0.0, 0.1),
+                &mut frame,
+                &mut jac,
+            )
+            .unwrap();
+        acc += frame.translation.vector.x;
         acc += jac[(0, 8)] + world.link_pose(&q, link).unwrap().translation.vector.z;
     }
     COUNTING.with(|c| c.set(false));
