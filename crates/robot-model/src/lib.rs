@@ -29,6 +29,11 @@
 //! # Ok::<(), robot_model::Error>(())
 //! ```
 
+/// The README's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
+
 mod collision;
 mod error;
 mod joint;

@@ -55,6 +55,22 @@ fn check(model: &Model, seed: u64, samples: usize) -> f64 {
             model
                 .point_jacobian(&poses, link, &world, &mut jac)
                 .unwrap();
+            // The buffer-free evaluation of a tip frame on the link agrees with the buffer's.
+            let tip = Isometry3::from_parts(
+                Translation3::from(local.coords),
+                UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3),
+            );
+            model
+                .frame_jacobian(&q, link, &tip, &mut frame, &mut tip_jac)
+                .unwrap();
+            assert!((frame.translation.vector - world.coords).norm() < 1e-12);
+            assert!(frame.rotation.angle_to(&(poses[i].rotation * tip.rotation)) < 1e-12);
+            let gap = (&tip_jac - &jac).amax();
+            assert!(
+                gap < 1e-12,
+                "{}: frame_jacobian differs by {gap:e}",
+                model.name()
+            );
             for j in 0..model.dof() {
                 let (v, w) = derivative(model, &q, j, link, &local);
                 for k in 0..3 {
