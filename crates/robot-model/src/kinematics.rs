@@ -118,9 +118,10 @@ impl Model {
 
     /// The pose of the frame `tip` (in the link frame) on `link` at `q`, into `frame`, and its Jacobian at
     /// the frame's origin, into `jacobian` (6 x n), without a link-pose buffer: for a caller that needs one
-    /// frame (a serial arm's tool). It walks the link's path twice: up, composing the link's pose, then up
-    /// again, recovering each ancestor's pose from its child's (T_parent = T_child (origin motion)^-1).
-    /// No allocation.
+    /// frame (a serial arm's tool). One walk up the link's path composes N, the link's pose in each
+    /// ancestor's frame (N <- origin motion N), and writes each joint's column in the link's own frame (the
+    /// ancestor's pose there is N^-1); at the root N is the link's pose in the base frame, which rotates the
+    /// columns into it. No allocation.
     pub fn frame_jacobian(
         &self,
         q: &[f64],
@@ -138,17 +139,26 @@ impl Model {
             let t = tip.translation.vector;
             return Err(Error::NonFinitePoint([t.x, t.y, t.z]));
         }
-        let mut pose = self.link_pose(q, link)?;
-        *frame = pose * tip;
-        let p = frame.translation.vector;
+        let p = tip.translation.vector;
         jacobian.fill(0.0);
+        let mut n = Isometry3::identity();
         let mut at = Some(link);
         while let Some(l) = at {
             let node = &self.nodes[l.0];
-            add_columns(node, &pose, &p, jacobian);
+            if node.coordinate.is_some() {
+                add_columns(node, &n.inverse(), &p, jacobian);
+            }
+            n = node.origin * motion(node, q) * n;
             at = self.links[l.0].parent;
-            if at.is_some() {
-                pose *= (node.origin * motion(node, q)).inverse();
+        }
+        *frame = n * tip;
+        for c in 0..jacobian.ncols() {
+            for r in [0, 3] {
+                let v = Vector3::new(jacobian[(r, c)], jacobian[(r + 1, c)], jacobian[(r + 2, c)]);
+                let w = n.rotation * v;
+                for k in 0..3 {
+                    jacobian[(r + k, c)] = w[k];
+                }
             }
         }
         Ok(())
