@@ -84,11 +84,7 @@ fn filling_the_guidance_fixtures_does_not_allocate() {
     fill(
         &mut opt,
         &mut fixtures,
-        &Context {
-            state: &arm.state,
-            mode: Mode::JointVelocity,
-            dt: 0.01,
-        },
+        &Context::new(&arm.state, Mode::JointVelocity, 0.01),
     )
     .unwrap();
     let mut total = 0;
@@ -104,11 +100,7 @@ fn filling_the_guidance_fixtures_does_not_allocate() {
         } else {
             Mode::JointVelocity
         };
-        let ctx = Context {
-            state: &arm.state,
-            mode,
-            dt: 0.01,
-        };
+        let ctx = Context::new(&arm.state, mode, 0.01);
         total += counted(|| fill(&mut opt, &mut fixtures, &ctx).unwrap()).1;
         assert!(opt.objective_vector().iter().all(|v| v.is_finite()));
     }
@@ -172,11 +164,7 @@ fn filling_the_limit_and_half_space_fixtures_does_not_allocate() {
     arm.state.set_commanded_velocities(&[0.0; 7]);
     let mut opt = ControlOptimizer::new(7);
     let mut cycle = |state: &saw_controllers::State, fixtures: &mut [&mut dyn Fixture]| {
-        let ctx = Context {
-            state,
-            mode: Mode::JointVelocity,
-            dt: 0.01,
-        };
+        let ctx = Context::new(state, Mode::JointVelocity, 0.01);
         fill(&mut opt, fixtures, &ctx).unwrap();
     };
     // First cycle sizes the tableau.
@@ -239,11 +227,7 @@ fn filling_the_cylinder_cone_rcm_and_mesh_fixtures_does_not_allocate() {
         q[0] += 0.002;
         q[3] += 0.003;
         arm.set_q(&q); // the test arm's FK allocates: outside the counted region
-        let ctx = Context {
-            state: &arm.state,
-            mode: Mode::JointIncrement,
-            dt: 0.01,
-        };
+        let ctx = Context::new(&arm.state, Mode::JointIncrement, 0.01);
         opt.reset_indices();
         for f in fixtures.iter() {
             let (size, n) = counted(|| f.size(ctx.state));

@@ -255,11 +255,7 @@ fn velocity_mode_moves_like_increment_mode() {
     let mut opt_vel = ControlOptimizer::new(7);
     let (mut moved, mut slack_used) = (0.0f64, 0.0f64);
     for _ in 0..200 {
-        let ctx = Context {
-            state: &sim.arm.state,
-            mode: Mode::JointVelocity,
-            dt: DT,
-        };
+        let ctx = Context::new(&sim.arm.state, Mode::JointVelocity, DT);
         let z_vel = cycle(&mut opt_vel, &mut fx, &ctx);
         let st = sim.step(&mut fx);
         for j in 0..7 {

@@ -12,7 +12,7 @@
 mod support;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use saw_controllers::fixtures::kit::Attached;
+use saw_controllers::fixtures::kit::{ANGULAR_RECOVERY_RATE, Attached};
 use saw_controllers::fixtures::{Plane, Sphere};
 use saw_controllers::{Fixture, Mode};
 use support::counting;
@@ -131,8 +131,8 @@ fn the_frames_twist_predicts_from_the_first_cycle() {
 }
 
 /// A frame faster than the cap (0.5 m/s for 40 ms, twice the default 0.25 m/s, then at rest) and faster
-/// than the inner fixture's recovery rate (0.1 m/s): the tool follows at the recovery rate, so it gets
-/// inside by at most (0.5 - 0.1) m/s times the 40 ms; the recovery rule then pushes it out at that rate
+/// than the inner fixture's recovery rate (the default 0.02 m/s): the tool follows at least at the
+/// recovery rate, so it gets inside by at most (0.5 - 0.02) m/s times the 40 ms; the recovery rule then pushes it out at that rate
 /// (never deeper, status OK every cycle, joint speeds within the limits) once the frame has stopped.
 #[test]
 fn a_frame_faster_than_the_cap_is_followed_with_a_bounded_lag() {
@@ -150,7 +150,7 @@ fn a_frame_faster_than_the_cap_is_followed_with_a_bounded_lag() {
             }
             let mut worst = f64::INFINITY;
             let mut out_again = None;
-            let cycles = (0.5 / dt) as usize;
+            let cycles = (1.0 / dt) as usize;
             for k in 0..cycles {
                 let what = format!("{} fast dt {dt} cycle {k}", case.name);
                 let (v, w) = rig.step(&what);
@@ -182,6 +182,57 @@ fn a_frame_faster_than_the_cap_is_followed_with_a_bounded_lag() {
             );
         }
     }
+}
+
+/// The default recovery rates (0.02 m/s, 0.1 rad/s) are below the boundaries' approach speeds (50 mm/s,
+/// 0.25 rad/s for the cone): the frame's own motion does not count against the rate, so the plane, the
+/// spheres, the cylinders, the polytope, the cone and the Cartesian box are never past the moving
+/// boundary by more than the fixed boundary's tolerance at 1 ms and 20 ms. (With the push-out capped at
+/// `rate dt`, the walls got about 11 mm into the tool in the 0.4 s.)
+#[test]
+fn default_recovery_rates_hold_a_boundary_faster_than_the_rate() {
+    assert!(RATE < 0.05 && ANGULAR_RECOVERY_RATE < 0.25);
+    let names = [
+        "plane",
+        "sphere outside",
+        "sphere inside",
+        "cylinder outside",
+        "cylinder inside",
+        "polytope",
+        "cone",
+        "cartesian position box",
+    ];
+    let mut tested = 0;
+    for case in cases().into_iter().filter(|c| names.contains(&c.name)) {
+        tested += 1;
+        // The frame translating at 50 mm/s into the tool (the cone, which a translation does not move:
+        // the frame turning at 0.25 rad/s away from the tool's axis).
+        let motion = if case.name == "cone" {
+            case.motions[1]
+        } else {
+            let Motion::Translate(v) = case.motions[0] else {
+                panic!("{}: the first motion is the translation", case.name)
+            };
+            assert!((v.norm() - 0.05).abs() < 1e-12);
+            case.motions[0]
+        };
+        for dt in DTS {
+            for mode in MODES {
+                let (worst, fastest) = run(&case, motion, dt, mode, None);
+                println!(
+                    "{} dt {dt} {mode:?} default rates: worst clearance {worst:.3e}",
+                    case.name
+                );
+                assert!(
+                    worst >= -(case.tolerance)(dt),
+                    "{} dt {dt} {mode:?}: {worst:.3e} past the moving boundary",
+                    case.name
+                );
+                assert!(fastest <= V_MAX * (1.0 + 1e-9), "{}: {fastest}", case.name);
+            }
+        }
+    }
+    assert_eq!(tested, names.len());
 }
 
 /// A steady cycle with an attached fixture allocates nothing (the private state is updated in place).
@@ -299,8 +350,6 @@ fn an_attached_plane_on_a_rotating_frame_is_not_crossed() {
                 -Vector3::x(),
                 Vector3::new(0.0, 0.3, 0.0),
             )
-            .unwrap()
-            .with_recovery_rate(RATE)
             .unwrap();
             let mut rig = Rig::with_region(&case, dt, mode, Box::new(plane));
             let mut worst = f64::INFINITY;

@@ -179,11 +179,7 @@ fn unknown_names_and_bad_state_are_errors() {
     opt.reserve_space(size);
     opt.allocate();
     opt.reset_indices();
-    let ctx = Context {
-        state: &a.state,
-        mode: Mode::JointIncrement,
-        dt: 0.01,
-    };
+    let ctx = Context::new(&a.state, Mode::JointIncrement, 0.01);
     assert!(matches!(
         plane.update_data(&ctx, &mut opt.block(size).unwrap()),
         Err(Error::NotInitialized)
@@ -192,11 +188,7 @@ fn unknown_names_and_bad_state_are_errors() {
     let mut q = Q_HOME;
     q[2] = f64::NAN;
     a.set_q(&q);
-    let ctx = Context {
-        state: &a.state,
-        mode: Mode::JointIncrement,
-        dt: 0.01,
-    };
+    let ctx = Context::new(&a.state, Mode::JointIncrement, 0.01);
     let mut fixtures: Vec<Box<dyn Fixture>> = vec![
         Box::new(Plane::new("tip", ez, Vector3::zeros()).unwrap()),
         Box::new(Sphere::outside("tip", Vector3::zeros(), 0.1).unwrap()),
@@ -226,11 +218,7 @@ fn unknown_names_and_bad_state_are_errors() {
     let mut v = [0.0; 7];
     v[4] = f64::INFINITY;
     a.state.set_commanded_velocities(&v);
-    let ctx = Context {
-        state: &a.state,
-        mode: Mode::JointIncrement,
-        dt: 0.01,
-    };
+    let ctx = Context::new(&a.state, Mode::JointIncrement, 0.01);
     let mut acc = JointAccelerationLimits::new("arm", &[1.0; 7], &[-3.0; 7], &[3.0; 7]).unwrap();
     acc.initialize(&a.state).unwrap();
     let size = acc.size(&a.state);

@@ -203,11 +203,7 @@ fn fill(fixture: &mut dyn Fixture, n: usize, mode: Mode, dt: f64) -> ControlOpti
     opt.allocate();
     opt.reset_indices();
     opt.block(before).unwrap();
-    let ctx = Context {
-        state: &state,
-        mode,
-        dt,
-    };
+    let ctx = Context::new(&state, mode, dt);
     let mut block = opt.block(fixture.size(&state)).unwrap();
     fixture.update_data(&ctx, &mut block).unwrap();
     opt
@@ -316,11 +312,7 @@ fn constant_fixture_inactive_data_writes_nothing_and_too_wide_pieces_are_errors(
     opt.reserve_space(f.size(&state));
     opt.allocate();
     opt.reset_indices();
-    let ctx = Context {
-        state: &state,
-        mode: Mode::JointIncrement,
-        dt: 0.01,
-    };
+    let ctx = Context::new(&state, Mode::JointIncrement, 0.01);
     let mut block = opt.block(f.size(&state)).unwrap();
     assert!(matches!(
         f.update_data(&ctx, &mut block),

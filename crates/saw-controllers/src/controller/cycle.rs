@@ -146,11 +146,7 @@ impl Cycle<'_> {
 
     /// The filling pass: each active fixture's block, filled by its `update_data`, then checked.
     fn fill_blocks(&mut self) -> Result<(), CycleStatus> {
-        let ctx = Context {
-            state: self.state,
-            mode: self.mode,
-            dt: self.dt,
-        };
+        let ctx = Context::new(self.state, self.mode, self.dt);
         for e in self.fixtures.iter_mut().filter(|e| e.active) {
             let optimizer = &mut *self.optimizer;
             e.slot.objective = optimizer.objective_index();

@@ -3,6 +3,7 @@
 
 use nmr_control_optimizer::{Block, BlockSize};
 
+use crate::fixtures::kit::BoundaryMotion;
 use crate::{Error, JointStateId, KinematicsId, Region, SensorId, State};
 
 /// What x means: the units of the command.
@@ -16,6 +17,10 @@ pub enum Mode {
 }
 
 /// What a fixture sees during one cycle's filling pass.
+///
+/// Built with [`Context::new`]; the controller's context has no boundary motion, the
+/// [`Attached`](crate::fixtures::kit::Attached) wrapper's context has its frame's
+/// ([`with_boundary_motion`](Self::with_boundary_motion)).
 #[derive(Debug, Clone, Copy)]
 pub struct Context<'a> {
     /// The state, already updated for this cycle (offsets recomputed).
@@ -24,6 +29,34 @@ pub struct Context<'a> {
     pub mode: Mode,
     /// The cycle's period in seconds (> 0).
     pub dt: f64,
+    /// How far the fixture's boundary moves relative to its points over the cycle (zero unless wrapped).
+    boundary_motion: BoundaryMotion,
+}
+
+impl<'a> Context<'a> {
+    /// The context of a cycle of period `dt` on `state` in `mode`, its boundary fixed.
+    pub const fn new(state: &'a State, mode: Mode, dt: f64) -> Self {
+        Context {
+            state,
+            mode,
+            dt,
+            boundary_motion: BoundaryMotion::NONE,
+        }
+    }
+
+    /// This context with the boundary moving by `motion` over the cycle (what the
+    /// [`Attached`](crate::fixtures::kit::Attached) wrapper hands its inner fixture).
+    pub const fn with_boundary_motion(mut self, motion: BoundaryMotion) -> Self {
+        self.boundary_motion = motion;
+        self
+    }
+
+    /// How far the fixture's boundary moves relative to its points over this cycle, for the damper rows
+    /// ([`DamperRows::with_boundary_advance`](crate::fixtures::kit::DamperRows::with_boundary_advance)):
+    /// zero for a fixture that is not wrapped.
+    pub const fn boundary_motion(&self) -> BoundaryMotion {
+        self.boundary_motion
+    }
 }
 
 impl Context<'_> {

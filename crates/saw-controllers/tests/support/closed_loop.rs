@@ -104,11 +104,7 @@ pub fn simulate(
         Mode::JointVelocity => dt,
     };
     for step in 0..steps {
-        let ctx = Context {
-            state: &arm.state,
-            mode,
-            dt,
-        };
+        let ctx = Context::new(&arm.state, mode, dt);
         let z: Vec<f64> = match BACKEND {
             Backend::Optimizer => {
                 let sol = run_cycle(&mut opt, fixtures, &ctx).unwrap();
@@ -151,11 +147,7 @@ pub fn simulate_cross_checked(
     let mut opt = ControlOptimizer::new(7);
     let mut worst: f64 = 0.0;
     for step in 0..steps {
-        let ctx = Context {
-            state: &arm.state,
-            mode: Mode::JointIncrement,
-            dt: 0.01,
-        };
+        let ctx = Context::new(&arm.state, Mode::JointIncrement, 0.01);
         fill(&mut opt, fixtures, &ctx).unwrap();
         let problem = opt.to_problem().unwrap();
         let reference =
@@ -251,11 +243,7 @@ impl Sim {
 
     /// One cycle: fill, solve, move (q += dq; joint velocities := dq / dt, the last command).
     pub fn step(&mut self, fixtures: &mut [&mut dyn Fixture]) -> Step {
-        let ctx = Context {
-            state: &self.arm.state,
-            mode: self.mode,
-            dt: DT,
-        };
+        let ctx = Context::new(&self.arm.state, self.mode, DT);
         let s = ctx.increment_scale();
         let z = cycle(&mut self.opt, fixtures, &ctx);
         let q = self.arm.q();

@@ -5,7 +5,7 @@
 #![allow(dead_code)]
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use saw_controllers::fixtures::kit::{Attached, FrameVelocity};
+use saw_controllers::fixtures::kit::{Attached, CARTESIAN_RECOVERY_RATE, FrameVelocity};
 use saw_controllers::fixtures::{
     CartesianLimits, CartesianRows, Cone, Cylinder, Damping, Follow, JointVelocityLimits,
     MeshForbiddenRegion, Plane, Polytope, Rcm, Sphere,
@@ -14,9 +14,9 @@ use saw_controllers::{Controller, Fixture, JointState, Kinematics, Mode, State};
 
 use super::mesh_shapes;
 
-/// The recovery rate given to every inner fixture (m/s, rad/s for the cone): above the boundary's
-/// approach speed, as the wrapper's doc requires.
-pub const RATE: f64 = 0.1;
+/// The recovery rate of every inner fixture: the default (m/s; the cone's is the angular default), below
+/// the boundary's approach speed (the frame's motion does not count against it).
+pub const RATE: f64 = CARTESIAN_RECOVERY_RATE;
 /// The joint velocity limits (m/s, rad/s per joint).
 pub const V_MAX: f64 = 2.0;
 /// Duration of each run (s).
@@ -235,14 +235,7 @@ pub fn cases() -> Vec<Case> {
     let mut cases = vec![
         Case {
             name: "plane",
-            make: || {
-                Box::new(
-                    Plane::new("tool", -Vector3::x(), Vector3::zeros())
-                        .unwrap()
-                        .with_recovery_rate(RATE)
-                        .unwrap(),
-                )
-            },
+            make: || Box::new(Plane::new("tool", -Vector3::x(), Vector3::zeros()).unwrap()),
             tool,
             target,
             rows: CartesianRows::Linear,
@@ -252,14 +245,7 @@ pub fn cases() -> Vec<Case> {
         },
         Case {
             name: "sphere outside",
-            make: || {
-                Box::new(
-                    Sphere::outside("tool", Vector3::new(0.05, 0.0, 0.0), 0.05)
-                        .unwrap()
-                        .with_recovery_rate(RATE)
-                        .unwrap(),
-                )
-            },
+            make: || Box::new(Sphere::outside("tool", Vector3::new(0.05, 0.0, 0.0), 0.05).unwrap()),
             tool,
             target,
             rows: CartesianRows::Linear,
@@ -271,14 +257,7 @@ pub fn cases() -> Vec<Case> {
         },
         Case {
             name: "sphere inside",
-            make: || {
-                Box::new(
-                    Sphere::inside("tool", Vector3::new(-0.05, 0.0, 0.0), 0.05)
-                        .unwrap()
-                        .with_recovery_rate(RATE)
-                        .unwrap(),
-                )
-            },
+            make: || Box::new(Sphere::inside("tool", Vector3::new(-0.05, 0.0, 0.0), 0.05).unwrap()),
             tool,
             target,
             rows: CartesianRows::Linear,
@@ -295,8 +274,6 @@ pub fn cases() -> Vec<Case> {
             make: || {
                 Box::new(
                     Cylinder::outside("tool", Vector3::new(0.03, 0.0, 0.0), Vector3::z(), 0.03)
-                        .unwrap()
-                        .with_recovery_rate(RATE)
                         .unwrap(),
                 )
             },
@@ -315,8 +292,6 @@ pub fn cases() -> Vec<Case> {
             make: || {
                 Box::new(
                     Cylinder::inside("tool", Vector3::new(-0.03, 0.0, 0.0), Vector3::z(), 0.03, 8)
-                        .unwrap()
-                        .with_recovery_rate(RATE)
                         .unwrap(),
                 )
             },
@@ -340,8 +315,6 @@ pub fn cases() -> Vec<Case> {
                         Vector3::new(-0.1, -0.1, -0.1),
                         Vector3::new(0.0, 0.1, 0.1),
                     )
-                    .unwrap()
-                    .with_recovery_rate(RATE)
                     .unwrap(),
                 )
             },
@@ -361,8 +334,6 @@ pub fn cases() -> Vec<Case> {
                             Vector3::new(-0.1, -0.1, -0.1),
                             Vector3::new(0.0, 0.1, 0.1),
                         )
-                        .unwrap()
-                        .with_recovery_rate(RATE)
                         .unwrap(),
                 )
             },
@@ -378,22 +349,14 @@ pub fn cases() -> Vec<Case> {
     // its concave edge (x = z = 0.03), which the frame carries toward the tool (+x +z).
     let l_prism = || {
         let (v, t) = mesh_shapes::extrude(&mesh_shapes::L_POLYGON, 0.05);
-        MeshForbiddenRegion::new("tool", &v, &t, 0.02)
-            .unwrap()
-            .with_recovery_rate(RATE)
-            .unwrap()
+        MeshForbiddenRegion::new("tool", &v, &t, 0.02).unwrap()
     };
     let reference = l_prism();
     cases.push(Case {
         name: "mesh L-prism",
         make: || {
             let (v, t) = mesh_shapes::extrude(&mesh_shapes::L_POLYGON, 0.05);
-            Box::new(
-                MeshForbiddenRegion::new("tool", &v, &t, 0.02)
-                    .unwrap()
-                    .with_recovery_rate(RATE)
-                    .unwrap(),
-            )
+            Box::new(MeshForbiddenRegion::new("tool", &v, &t, 0.02).unwrap())
         },
         tool: Isometry3::translation(0.045, 0.0, 0.045),
         target: Isometry3::translation(0.0, 0.0, 0.0),
@@ -418,12 +381,7 @@ pub fn cases() -> Vec<Case> {
         name: "cone",
         make: || {
             let direction = UnitQuaternion::from_scaled_axis(Vector3::y() * 0.25) * Vector3::z();
-            Box::new(
-                Cone::new("tool", Vector3::z(), direction, 0.3)
-                    .unwrap()
-                    .with_recovery_rate(1.0)
-                    .unwrap(),
-            )
+            Box::new(Cone::new("tool", Vector3::z(), direction, 0.3).unwrap())
         },
         tool: Isometry3::identity(),
         target: Isometry3::from_parts(
@@ -451,13 +409,12 @@ pub fn cases() -> Vec<Case> {
         name: "rcm",
         make: || {
             Box::new(
-                Rcm::new("tool", Vector3::z(), Vector3::new(0.0, 0.0, 0.1), 16, 0.002)
-                    .unwrap()
-                    .with_recovery_rate(RATE)
-                    .unwrap(),
+                Rcm::new("tool", Vector3::z(), Vector3::new(0.0, 0.0, 0.1), 16, 0.002).unwrap(),
             )
         },
-        tool: Isometry3::identity(),
+        // The tip starts on the far side of the disc (offset -2 mm), so that the first cycle, which has
+        // no prediction, does not cross it (the recovery at the default rate would take a few cycles).
+        tool: Isometry3::translation(-0.002, 0.0, 0.0),
         target: Isometry3::translation(0.05, 0.0, 0.0),
         rows: CartesianRows::Linear,
         motions: [

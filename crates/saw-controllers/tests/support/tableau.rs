@@ -62,7 +62,7 @@ pub fn fixture_rows(
 ) -> Result<Filled, Error> {
     let n = 7;
     let mut opt = ControlOptimizer::new(n);
-    let ctx = Context { state, mode, dt };
+    let ctx = Context::new(state, mode, dt);
     fill(&mut opt, &mut [fixture], &ctx)?;
     let a = opt.inequality_matrix();
     let b = opt.inequality_vector();
@@ -174,5 +174,5 @@ pub fn reference_cycle(
 
 /// A context of the given mode and period.
 pub fn ctx(state: &State, mode: Mode, dt: f64) -> Context<'_> {
-    Context { state, mode, dt }
+    Context::new(state, mode, dt)
 }
