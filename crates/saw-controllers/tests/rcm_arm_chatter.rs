@@ -3,10 +3,10 @@
 //! pivots about a centre 10 cm up the shaft from the tip.
 mod support;
 
+use support::arm::{Q_HOME, arm_kinematics};
 use nalgebra::{Isometry3, Vector3};
 use saw_controllers::fixtures::{CartesianRows, Damping, Follow, Rcm};
 use saw_controllers::{Controller, JointState, Kinematics, Mode, State};
-use support::arm::{Q_HOME, arm_kinematics};
 
 const DT: f64 = 0.02;
 const TOL: f64 = 0.002;
