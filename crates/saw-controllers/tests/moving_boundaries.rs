@@ -191,7 +191,7 @@ fn a_frame_faster_than_the_cap_is_followed_with_a_bounded_lag() {
 /// `rate dt`, the walls got about 11 mm into the tool in the 0.4 s.)
 #[test]
 fn default_recovery_rates_hold_a_boundary_faster_than_the_rate() {
-    assert!(RATE < 0.05 && ANGULAR_RECOVERY_RATE < 0.25);
+    const { assert!(RATE < 0.05 && ANGULAR_RECOVERY_RATE < 0.25) };
     let names = [
         "plane",
         "sphere outside",
