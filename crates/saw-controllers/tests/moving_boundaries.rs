@@ -368,3 +368,71 @@ fn an_attached_plane_on_a_rotating_frame_is_not_crossed() {
         }
     }
 }
+
+/// The rows' math: a recovering row's push-out is min(gain (-g), rate dt + U) with U the context's
+/// boundary motion in the row's units (linear for the plane's distance, angular for the cone's angle),
+/// min(gain (-g), rate dt) without it; the recovery slack's coefficient is the push-out.
+#[test]
+fn the_boundary_advance_raises_the_push_out_cap_in_the_rows_units() {
+    use nmr_control_optimizer::ControlOptimizer;
+    use saw_controllers::fixtures::Cone;
+    use saw_controllers::fixtures::kit::{BoundaryMotion, CARTESIAN_RECOVERY_RATE};
+    use saw_controllers::{Context, JointState, Kinematics, State};
+
+    let dt = 0.02;
+    let push_out = |fixture: &mut dyn Fixture, tool: Isometry3<f64>, motion: BoundaryMotion| {
+        let mut s = State::new();
+        s.add_joint_state(JointState::new("body", 6)).unwrap();
+        let mut k = Kinematics::new("tool", "body", 6);
+        k.frame = tool;
+        for i in 0..6 {
+            k.jacobian[(i, i)] = 1.0;
+        }
+        s.add_kinematics(k).unwrap();
+        fixture.initialize(&s).unwrap();
+        let mut opt = ControlOptimizer::new(6);
+        let ctx = Context::new(&s, Mode::JointIncrement, dt).with_boundary_motion(motion);
+        support::tableau::fill(&mut opt, &mut [fixture], &ctx).unwrap();
+        let (a, b) = (opt.inequality_matrix(), opt.inequality_vector());
+        assert_eq!(
+            a[(0, 6)],
+            b[0],
+            "the recovery slack's coefficient is the push-out"
+        );
+        b[0]
+    };
+    let motion = |linear, angular| BoundaryMotion { linear, angular };
+    // The plane x <= 0 with the tool 3 mm past it.
+    let past = Isometry3::translation(0.003, 0.0, 0.0);
+    let plane = || Plane::new("tool", -Vector3::x(), Vector3::zeros()).unwrap();
+    let rate_dt = CARTESIAN_RECOVERY_RATE * dt;
+    for (m, expected) in [
+        (BoundaryMotion::NONE, rate_dt),
+        (motion(0.001, 0.0), rate_dt + 0.001),
+        (motion(0.005, 0.0), 0.003),
+        (motion(0.0, 0.01), rate_dt),
+        (motion(f64::NAN, 0.0), rate_dt),
+    ] {
+        let p = push_out(&mut plane(), past, m);
+        assert!(
+            (p - expected).abs() < 1e-15,
+            "plane {m:?}: {p} vs {expected}"
+        );
+    }
+    // The cone of half-angle 0.3 rad about a direction 0.31 rad from the tool's axis: 0.01 rad past.
+    let direction = UnitQuaternion::from_scaled_axis(Vector3::y() * 0.31) * Vector3::z();
+    let cone = || Cone::new("tool", Vector3::z(), direction, 0.3).unwrap();
+    let rate_dt = ANGULAR_RECOVERY_RATE * dt;
+    for (m, expected) in [
+        (BoundaryMotion::NONE, rate_dt),
+        (motion(0.0, 0.003), rate_dt + 0.003),
+        (motion(0.0, 0.05), 0.01),
+        (motion(0.01, 0.0), rate_dt),
+    ] {
+        let p = push_out(&mut cone(), Isometry3::identity(), m);
+        assert!(
+            (p - expected).abs() < 1e-12,
+            "cone {m:?}: {p} vs {expected}"
+        );
+    }
+}
