@@ -188,7 +188,7 @@ fn a_frame_faster_than_the_cap_is_followed_with_a_bounded_lag() {
 /// 0.25 rad/s for the cone): the frame's own motion does not count against the rate, so the plane, the
 /// spheres, the cylinders, the polytope, the cone and the Cartesian box are never past the moving
 /// boundary by more than the fixed boundary's tolerance at 1 ms and 20 ms. (With the push-out capped at
-/// `rate dt`, the walls got about 11 mm into the tool in the 0.4 s.)
+/// `rate dt`, the walls gained (speed - rate) dt per cycle on the tool.)
 #[test]
 fn default_recovery_rates_hold_a_boundary_faster_than_the_rate() {
     const { assert!(RATE < 0.05 && ANGULAR_RECOVERY_RATE < 0.25) };
