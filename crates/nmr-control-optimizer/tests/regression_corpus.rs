@@ -45,11 +45,7 @@ const CLARABEL_KKT_KNOWN: &[&str] = &[
 
 /// Optimal problems whose answer violates a row by more than ten times the native solver's feasibility
 /// tolerance (the test checks that they still do, and that they hold to the development set's 1e-7).
-const NATIVE_ROWS_KNOWN: &[&str] = &[
-    // cond(C) = 1e8 with equalities: the rows hold to about cond(C) eps.
-    "accuracy_ill_cond1e+08_n13",
-    "accuracy_ill_cond1e+08_n7",
-];
+const NATIVE_ROWS_KNOWN: &[&str] = &[];
 
 /// The development set's own grading (its check.py): objective 1e-6 relative, violation 1e-7.
 const DEVELOPMENT: Tolerances = Tolerances {

@@ -17,6 +17,7 @@
 
 use faer::{ColRef, MatRef};
 
+use super::active_set::Vouched;
 use super::conditioning::SAFE_MAX;
 use crate::{ProblemRef, Solution};
 
@@ -48,19 +49,19 @@ impl AnswerCheck {
         tol: f64,
         first: bool,
     ) -> bool {
-        self.holds_but_a(p, sol, tol, first)
-            && (!first || max_abs(p.c) <= SAFE_MAX)
-            && self.rows_hold(p.a, p.b, sol.x.as_ref(), tol, false)
+        self.holds_vouched(p, sol, tol, first, Vouched::Nothing)
     }
 
-    /// [`holds`](Self::holds) without the two parts that read A and C: the rows of A, and (`first`) C's
-    /// range. For a backend that has shown those itself (the native solver's last scan, `rows_verified`).
-    pub(crate) fn holds_but_a(
+    /// [`holds`](Self::holds) without the parts that a backend has shown itself (the native solver's end,
+    /// [`ActiveSetSolver::verified`](super::ActiveSetSolver)): with [`Vouched::RowsOfA`] the rows of A and
+    /// (`first`) C's range are not read again, with [`Vouched::Everything`] nor are E and the bounds.
+    pub(crate) fn holds_vouched(
         &mut self,
         p: &ProblemRef<'_>,
         sol: &Solution,
         tol: f64,
         first: bool,
+        vouched: Vouched,
     ) -> bool {
         let z = sol.x.as_ref();
         if !sol.objective.is_finite() || z.nrows() != p.num_vars() {
@@ -73,6 +74,9 @@ impl AnswerCheck {
         // feasibility stands; the rows are evaluated again only when some entry is beyond it.
         if first && max_abs(col_as_mat(p.d)) > SAFE_MAX {
             return false;
+        }
+        if vouched == Vouched::Everything {
+            return true;
         }
         let bound_ok = |lo: f64, hi: f64, v: f64| {
             // (Written so that a NaN fails.)
@@ -91,10 +95,11 @@ impl AnswerCheck {
                 .all(|(&v, (&l, &h))| bound_ok(l, h, v)),
             _ => (0..z.nrows()).all(|j| bound_ok(p.lower[j], p.upper[j], z[j])),
         };
-        if !bounds_hold {
+        if !bounds_hold || !self.rows_hold(p.e, p.f, z, tol, true) {
             return false;
         }
-        self.rows_hold(p.e, p.f, z, tol, true)
+        vouched == Vouched::RowsOfA
+            || ((!first || max_abs(p.c) <= SAFE_MAX) && self.rows_hold(p.a, p.b, z, tol, false))
     }
 
     /// Whether every row of m z >= rhs (`equality`: m z = rhs) holds to the tolerance above. The residuals

@@ -10,6 +10,7 @@ mod conditioning;
 use crate::limits::{check_size, sum};
 use crate::{BackendKind, Error, ProblemRef, Settings, Solution, Status};
 
+use active_set::Vouched;
 use answer_check::AnswerCheck;
 use conditioning::Conditioned;
 
@@ -92,17 +93,17 @@ impl Solver {
         let backend = self.solve_with_backend(problem, solution)?;
         self.check.reserve(&problem);
         let tol = CHECK_MARGIN * self.settings.feasibility_tolerance;
-        // The native solver's last scan has already evaluated every row of A at its x, in the rows' own
-        // scale: when it shows them held, the check reads it instead of evaluating A again. Otherwise (and
-        // for Clarabel) the full check runs.
-        let trusted = solution.status == Status::Optimal
-            && if backend == BackendKind::ActiveSet
-                && self.active_set.rows_verified(solution.x.as_ref())
-            {
-                self.check.holds_but_a(&problem, solution, tol, true)
+        // The native solver's end has already evaluated every row at its x, in the rows' own scale: what it
+        // shows held is not evaluated again. Otherwise (and for Clarabel) the full check runs.
+        let trusted = solution.status == Status::Optimal && {
+            let vouched = if backend == BackendKind::ActiveSet {
+                self.active_set.verified(solution.x.as_ref())
             } else {
-                self.check.holds(&problem, solution, tol, true)
+                Vouched::Nothing
             };
+            self.check
+                .holds_vouched(&problem, solution, tol, true, vouched)
+        };
         if trusted {
             return Ok(());
         }

@@ -2,7 +2,7 @@
 //! dropping the active ones whose multipliers would turn negative, until none is violated, infeasibility is
 //! proven, or the iteration limit is reached.
 
-use super::tuning::{NEGLIGIBLE_MOVE, STEPS_WITHOUT_REFRESH, Y_VIOLATED_DIV};
+use super::tuning::{FACE_REFINEMENTS, NEGLIGIBLE_MOVE, STEPS_WITHOUT_REFRESH, Y_VIOLATED_DIV};
 use super::{ActiveSetSolver, Coords, Outcome};
 use crate::Solution;
 use crate::dense::simd::{axpy, dot};
@@ -18,6 +18,7 @@ impl ActiveSetSolver {
         // from it again only after more than STEPS_WITHOUT_REFRESH incremental steps.
         let mut refreshed_at = self.iterations;
         let mut first_scan = true;
+        let mut refinements = FACE_REFINEMENTS;
         let outcome = 'run: loop {
             let found = self.most_violated();
             if first_scan {
@@ -40,6 +41,10 @@ impl ActiveSetSolver {
                     continue;
                 }
                 if self.iterations - refreshed_at <= STEPS_WITHOUT_REFRESH {
+                    if self.refined_at_exit(true, &mut refinements) {
+                        refreshed_at = self.iterations;
+                        continue;
+                    }
                     break 'run Outcome::Optimal;
                 }
                 // Recompute x from the factor to shed the drift of the incremental steps, then re-check,
@@ -56,6 +61,10 @@ impl ActiveSetSolver {
                         d2 += (a - b) * (a - b);
                     }
                     if d2.sqrt() <= NEGLIGIBLE_MOVE * self.feas_tol {
+                        if self.refined_at_exit(false, &mut refinements) {
+                            refreshed_at = self.iterations;
+                            continue;
+                        }
                         break 'run Outcome::Optimal;
                     }
                 }

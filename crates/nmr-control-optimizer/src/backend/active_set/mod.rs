@@ -93,6 +93,8 @@ mod verify;
 mod warm_start;
 mod workspace;
 
+pub(crate) use verify::Vouched;
+
 use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
 
 /// Outcome of one run of the active-set iterations.
@@ -186,6 +188,8 @@ pub struct ActiveSetSolver {
     /// since, by a scan in y or the polish's candidate), for the answer's check (`verify`).
     scan_x: Vec<f64>,
     scan_x_valid: bool,
+    /// Whether the active constraints passed the exit's test at scan_x (`verify`; reset by every scan).
+    face_verified: bool,
     /// The iterations in transformed coordinates (`enter_y_space`): the images M = A R_e^{-1} of A's rows
     /// (ma x n, column-major; `m_ready` once computed in a solve), b' = b - A x_unc, and the point
     /// y = R_e (x - x_unc), so that A x - b = M y - b' and a step moves y along the remainder zy itself.
@@ -270,6 +274,7 @@ impl ActiveSetSolver {
         self.a_checked = false;
         self.a_nonfinite = false;
         self.scan_x_valid = false;
+        self.face_verified = false;
         let (n, ma, me) = (self.n, self.ma, self.me);
         out.reset(n, ma, me);
         self.iterations = 0;

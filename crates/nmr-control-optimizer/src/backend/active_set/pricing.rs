@@ -57,6 +57,7 @@ impl ActiveSetSolver {
             );
             self.scan_x_valid = false;
         } else {
+            self.face_verified = false;
             residuals(
                 &self.acol,
                 &self.bvec[..ma],

@@ -49,6 +49,10 @@ pub(super) const STEPS_WITHOUT_REFRESH: usize = 4;
 /// The refinement on the face prices A's rows by one column-major pass when the active set has at least one
 /// row in this many: then the pass costs less than one strided dot product per active row.
 pub(super) const ROWS_PER_PASS: usize = 4;
+/// At most this many steps of iterative refinement on the face when the iterations end with an active
+/// constraint out of tolerance (`verify`): each gains about 1 / (cond eps) on the residual, so one is the
+/// rule and a second covers a face met only to a few digits.
+pub(super) const FACE_REFINEMENTS: usize = 2;
 /// The iterations move to the transformed coordinates y = R_e (x - x_unc) (`enter_y_space`) only from this
 /// many variables: below it the two triangular solves an iteration saves cost less than the images of A.
 pub(super) const Y_MIN_N: usize = 16;

@@ -1,42 +1,116 @@
-//! The last pricing scan as the check of an `Optimal` answer.
+//! The end of the iterations as the check of an `Optimal` answer: the active constraints refined until they
+//! hold, and the last pricing scan's residuals for the front end.
 //!
-//! The iterations stop when a scan of A x - b finds no row violated, so the residual of every row of A at
-//! the final x has already been computed, in the rows' own scale, from the caller's A and b. When x has not
-//! moved since (no refinement on the face, no polish, no refresh after the scan), the front end's check of A
-//! can read those residuals instead of evaluating A z once more. A row passes when
+//! # The active constraints
+//!
+//! The pricing scan tests the inactive rows and bounds only: the active ones hold on the face by
+//! construction, up to the rounding of the face solve, which R_e's conditioning amplifies (at cond(C) = 1e8
+//! an equality was met only to a few times 1e-8 of its norm). So when a scan finds nothing violated, the
+//! residuals r = rhs_A - N_A^T x of the active constraints are tested by the same violation test
+//! (equalities on both sides):
 //!
 //! ```text
-//! b_i - a_i x <= feasibility_tolerance (||a_i||_2 + |b_i|)
+//! r_j <= feasibility_tolerance (||n_j||_2 + |rhs_j|)      (|r_j| for an equality)
 //! ```
 //!
-//! (active and accepted rows included), which implies the front end's test with its margin: the 1-norm is
-//! at least the 2-norm, and the scan's rounding is within the front end's allowance for evaluating a_i z. A
-//! residual or norm that is not finite fails, and so does anything this check cannot vouch for: the front
-//! end then runs its full check, so the answer a caller sees is the same either way.
+//! A constraint that fails it gets a step of iterative refinement on the face, x += R_e^{-1} Q R_act^{-T} r and
+//! u += R_act^{-1} R_act^{-T} r (the correction of smallest H_e-norm that makes N_A^T x = rhs_A and keeps
+//! the stationarity H_e x - N_A u as it was), and the iterations scan again. The residual is computed in
+//! full precision and the correction through the same factor, so a step gains about as many digits as
+//! 1 / (cond eps); `FACE_REFINEMENTS` steps at most. An answer that meets the test is left as it is, bit
+//! for bit.
+//!
+//! # The front end's check
+//!
+//! After that scan the residual of every row of A at x has been computed, in the rows' own scale, from the
+//! caller's A and b, the inactive rows and bounds have passed the scan's test and the active ones (every
+//! independent equality among them) the test above. When x has not moved since (no refinement on the face
+//! of a rank-deficient solve, no polish, no refresh after the scan), the front end reads that instead of
+//! evaluating A, E and the bounds at z once more. Each test implies the front end's with its margin: the
+//! 1-norm is at least the 2-norm, and the scan's rounding is within the front end's allowance for
+//! evaluating a_i z. A residual or norm that is not finite fails, and so does anything this check cannot
+//! vouch for (a constraint accepted as met by `certificate_significant`, a dependent equality out of
+//! tolerance): the front end then runs its own check, so the answer a caller sees is the same either way.
 
 use faer::ColRef;
 
 use super::ActiveSetSolver;
 use crate::backend::conditioning::SAFE_MAX;
-use crate::dense::simd::norm2;
+use crate::dense::simd::{axpy, dot, norm2};
+
+/// What the last solve's end shows about its answer (`verified`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Vouched {
+    /// Nothing: the front end checks everything.
+    Nothing,
+    /// Every row of A, and C's range.
+    RowsOfA,
+    /// Every row of A and E, every bound, and C's range.
+    Everything,
+}
 
 impl ActiveSetSolver {
-    /// Whether the last solve's scan shows every row of A held at `x` (the answer's x), and C's entries
-    /// within the safe range (its largest column norm, which bounds every entry, at most half of
-    /// [`SAFE_MAX`]: the half covers the rounding of the factor's column norms). False means only "not
-    /// shown here".
-    pub(crate) fn rows_verified(&mut self, x: ColRef<'_, f64>) -> bool {
-        let (n, ma) = (self.n, self.ma);
-        if !self.scan_x_valid || x.nrows() != n {
+    /// Called when a scan of the iterations has found nothing violated (x current, in x coordinates;
+    /// `ares_current`: the scan priced this x, so ares holds A x - b). Tests the active constraints at x
+    /// (module doc); when one fails and `budget` (decremented) allows, takes one refinement step on the face
+    /// and returns true: the caller scans again. Otherwise returns false, and records whether they held.
+    pub(super) fn refined_at_exit(&mut self, ares_current: bool, budget: &mut usize) -> bool {
+        let (n, ma, q) = (self.n, self.ma, self.active.len());
+        let mut off = false;
+        for j in 0..q {
+            let id = self.active[j];
+            let rhs = self.rhs(id);
+            let r = if ares_current && id < ma {
+                -self.ares[id]
+            } else {
+                rhs - self.ndot(id, &self.x)
+            };
+            self.rv[j] = r;
+            let excess = if j < self.q_eq { r.abs() } else { r };
+            // (Written so that a NaN fails.)
+            if !(excess <= self.feas_tol * (self.normal_norm(id) + rhs.abs())) {
+                off = true;
+            }
+        }
+        self.face_verified = ares_current && !off;
+        if !off || *budget == 0 || !self.rv[..q].iter().all(|r| r.is_finite()) {
             return false;
         }
-        // (Not r_max: its max skips a NaN. Written so that a NaN fails.)
+        *budget -= 1;
+        self.face_step(false);
+        axpy(1.0, &self.zv[..n], &mut self.x[..n]);
+        for j in 0..q {
+            let v = self.u[j] + self.rv[j];
+            // (An inequality's multiplier stays non-negative.)
+            self.u[j] = if j >= self.q_eq { v.max(0.0) } else { v };
+        }
+        true
+    }
+
+    /// What the last solve's end vouches for at `x` (the answer's x): see the module doc. Not vouched means
+    /// only "not shown here".
+    pub(crate) fn verified(&mut self, x: ColRef<'_, f64>) -> Vouched {
+        let (n, ma) = (self.n, self.ma);
+        if !self.scan_x_valid || x.nrows() != n {
+            return Vouched::Nothing;
+        }
+        // C's entries within the safe range: its largest column norm, which bounds every entry, at most half
+        // of SAFE_MAX (the half covers the rounding of the factor's column norms). (Not r_max: its max skips
+        // a NaN. Written so that a NaN fails.)
         if !(0..n).all(|j| norm2(&self.r[j * n..j * n + j + 1]) <= 0.5 * SAFE_MAX) {
-            return false;
+            return Vouched::Nothing;
         }
         // Bit for bit the scan's x: a NaN in either fails.
         if (0..n).any(|j| x[j] != self.scan_x[j]) {
-            return false;
+            return Vouched::Nothing;
+        }
+        let none_accepted = self.accepted_at != self.iterations || self.accepted.is_empty();
+        if self.face_verified && none_accepted {
+            return if self.dependent_equalities_hold() {
+                Vouched::Everything
+            } else {
+                Vouched::RowsOfA
+            };
         }
         for i in 0..ma {
             let s = self.ares[i];
@@ -46,9 +120,19 @@ impl ActiveSetSolver {
             let nrm = self.a_row_norm(i);
             let allowed = self.feas_tol * (nrm + self.bvec[i].abs());
             if !(allowed.is_finite() && -s <= allowed) {
-                return false;
+                return Vouched::Nothing;
             }
         }
-        true
+        Vouched::RowsOfA
+    }
+
+    /// Whether the equalities left out of the factor as dependent on the others hold at x to the
+    /// violation test (the independent ones are active, and tested at the exit).
+    fn dependent_equalities_hold(&self) -> bool {
+        let n = self.n;
+        (0..self.me).filter(|&i| self.eq_dep[i]).all(|i| {
+            let r = dot(&self.erow[i * n..i * n + n], &self.x[..n]) - self.fvec[i];
+            r.abs() <= self.feas_tol * (self.enorm[i] + self.fvec[i].abs())
+        })
     }
 }
