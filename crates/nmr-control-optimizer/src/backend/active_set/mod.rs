@@ -129,6 +129,9 @@ pub struct ActiveSetSolver {
     /// R of C (n x n, column-major), and its largest diagonal entry.
     r: Vec<f64>,
     r_max: f64,
+    /// Whether every column norm of R (= C's column norms, which bound its entries) is at most half of
+    /// `SAFE_MAX` (the half covers the rounding of the norms), and none is NaN (`verify`).
+    r_in_range: bool,
     /// Scratch (n x n, column-major): R^T and its reflections in `null_basis`, the Gram-Schmidt basis of the
     /// active normals in `spans_normal`.
     nb: Vec<f64>,

@@ -35,8 +35,7 @@
 use faer::ColRef;
 
 use super::ActiveSetSolver;
-use crate::backend::conditioning::SAFE_MAX;
-use crate::dense::simd::{axpy, dot, norm2};
+use crate::dense::simd::{axpy, dot};
 
 /// What the last solve's end shows about its answer (`verified`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -94,10 +93,8 @@ impl ActiveSetSolver {
         if !self.scan_x_valid || x.nrows() != n {
             return Vouched::Nothing;
         }
-        // C's entries within the safe range: its largest column norm, which bounds every entry, at most half
-        // of SAFE_MAX (the half covers the rounding of the factor's column norms). (Not r_max: its max skips
-        // a NaN. Written so that a NaN fails.)
-        if !(0..n).all(|j| norm2(&self.r[j * n..j * n + j + 1]) <= 0.5 * SAFE_MAX) {
+        // C's entries within the safe range (its column norms, from the set-up).
+        if !self.r_in_range {
             return Vouched::Nothing;
         }
         // Bit for bit the scan's x: a NaN in either fails.

@@ -4,6 +4,7 @@
 use super::passes::tikhonov_eps;
 use super::tuning::Y_MIN_N;
 use super::{ActiveSetSolver, Coords};
+use crate::backend::conditioning::SAFE_MAX;
 use crate::columns::{copy_col, copy_mat};
 use crate::dense::rotations::{add_rows, add_tikhonov};
 use crate::dense::simd::norm2;
@@ -56,9 +57,13 @@ impl ActiveSetSolver {
         // independent constraints look dependent (a feasible problem was reported contradictory).
         let mut rmax: f64 = 0.0;
         let mut rmin = f64::INFINITY;
+        self.r_in_range = true;
         for j in 0..n {
-            rmax = rmax.max(norm2(&self.r[j * n..j * n + j + 1]));
+            let c = norm2(&self.r[j * n..j * n + j + 1]);
+            rmax = rmax.max(c);
             rmin = rmin.min(self.r[j * n + j].abs());
+            // (Written so that a NaN fails: `max` above skips one.)
+            self.r_in_range &= c <= 0.5 * SAFE_MAX;
         }
         let rank_def = n > 0 && (rmax == 0.0 || rmin <= s.rank_tolerance * rmax);
         self.r_max = rmax;
