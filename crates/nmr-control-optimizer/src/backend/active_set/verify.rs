@@ -55,7 +55,7 @@ impl ActiveSetSolver {
     /// and returns true: the caller scans again. Otherwise returns false, and records whether they held.
     pub(super) fn refined_at_exit(&mut self, ares_current: bool, budget: &mut usize) -> bool {
         let (n, ma, q) = (self.n, self.ma, self.active.len());
-        let mut off = false;
+        let (mut off, mut unshown) = (false, false);
         for j in 0..q {
             let id = self.active[j];
             let rhs = self.rhs(id);
@@ -66,12 +66,15 @@ impl ActiveSetSolver {
             };
             self.rv[j] = r;
             let excess = if j < self.q_eq { r.abs() } else { r };
-            // (Written so that a NaN fails.)
-            if !(excess <= self.feas_tol * (self.normal_norm(id) + rhs.abs())) {
+            let allowed = self.feas_tol * (self.normal_norm(id) + rhs.abs());
+            // (A norm that overflows shows nothing, and is no reason to refine.)
+            if !allowed.is_finite() {
+                unshown = true;
+            } else if excess.is_nan() || excess > allowed {
                 off = true;
             }
         }
-        self.face_verified = ares_current && !off;
+        self.face_verified = ares_current && !off && !unshown;
         if !off || *budget == 0 || !self.rv[..q].iter().all(|r| r.is_finite()) {
             return false;
         }
@@ -101,14 +104,8 @@ impl ActiveSetSolver {
         if (0..n).any(|j| x[j] != self.scan_x[j]) {
             return Vouched::Nothing;
         }
-        let none_accepted = self.accepted_at != self.iterations || self.accepted.is_empty();
-        if self.face_verified && none_accepted {
-            return if self.dependent_equalities_hold() {
-                Vouched::Everything
-            } else {
-                Vouched::RowsOfA
-            };
-        }
+        // (Every row whose residual is negative, active or not: the scan's own test passes a row whose norm
+        // overflows.)
         for i in 0..ma {
             let s = self.ares[i];
             if s >= 0.0 {
@@ -120,7 +117,12 @@ impl ActiveSetSolver {
                 return Vouched::Nothing;
             }
         }
-        Vouched::RowsOfA
+        let none_accepted = self.accepted_at != self.iterations || self.accepted.is_empty();
+        if self.face_verified && none_accepted && self.dependent_equalities_hold() {
+            Vouched::Everything
+        } else {
+            Vouched::RowsOfA
+        }
     }
 
     /// Whether the equalities left out of the factor as dependent on the others hold at x to the
@@ -129,7 +131,8 @@ impl ActiveSetSolver {
         let n = self.n;
         (0..self.me).filter(|&i| self.eq_dep[i]).all(|i| {
             let r = dot(&self.erow[i * n..i * n + n], &self.x[..n]) - self.fvec[i];
-            r.abs() <= self.feas_tol * (self.enorm[i] + self.fvec[i].abs())
+            let allowed = self.feas_tol * (self.enorm[i] + self.fvec[i].abs());
+            allowed.is_finite() && r.abs() <= allowed
         })
     }
 }
