@@ -3,7 +3,9 @@
 //! proven, or the iteration limit is reached.
 
 use super::pricing::AScan;
-use super::tuning::{IMAGE_ROUNDING, NEGLIGIBLE_MOVE, STEPS_WITHOUT_REFRESH, Y_VIOLATED_DIV};
+use super::tuning::{
+    FACE_REFINEMENTS, IMAGE_ROUNDING, NEGLIGIBLE_MOVE, STEPS_WITHOUT_REFRESH, Y_VIOLATED_DIV,
+};
 use super::{ActiveSetSolver, Coords, Outcome};
 use crate::Solution;
 use crate::dense::simd::{axpy, dot};
@@ -34,6 +36,7 @@ impl ActiveSetSolver {
         // from it again only after more than STEPS_WITHOUT_REFRESH incremental steps.
         let mut refreshed_at = self.iterations;
         let mut first_scan = true;
+        let mut refinements = FACE_REFINEMENTS;
         let outcome = 'run: loop {
             let found = self.most_violated();
             if first_scan {
@@ -56,6 +59,10 @@ impl ActiveSetSolver {
                     continue;
                 }
                 if self.iterations - refreshed_at <= STEPS_WITHOUT_REFRESH {
+                    if self.refined_at_exit(true, &mut refinements) {
+                        refreshed_at = self.iterations;
+                        continue;
+                    }
                     break 'run Outcome::Optimal;
                 }
                 // Recompute x from the factor to shed the drift of the incremental steps, then re-check,
@@ -72,6 +79,10 @@ impl ActiveSetSolver {
                         d2 += (a - b) * (a - b);
                     }
                     if d2.sqrt() <= NEGLIGIBLE_MOVE * self.feas_tol {
+                        if self.refined_at_exit(false, &mut refinements) {
+                            refreshed_at = self.iterations;
+                            continue;
+                        }
                         break 'run Outcome::Optimal;
                     }
                 }

@@ -15,6 +15,9 @@ pub(super) struct ObjectiveFactor {
     /// R of C (n x n, column-major), and its largest column norm.
     pub(super) r: Vec<f64>,
     pub(super) r_max: f64,
+    /// Whether every column norm of R (= C's column norms, which bound its entries) is at most half of
+    /// `SAFE_MAX` (the half covers the rounding of the norms), and none is NaN (`verify`).
+    pub(super) r_in_range: bool,
     /// g = (Q^T d)_{1..n}.
     pub(super) g: Vec<f64>,
     /// The squared residual of the objective that no z reduces (||d||^2 - ||g||^2).
