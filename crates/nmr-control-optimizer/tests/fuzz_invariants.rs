@@ -262,10 +262,10 @@ fn found_row_norm_overflow_gives_a_defined_tolerance() {
 /// equality -1000 x0 + 1e-160 x1 = -1000 and C = [-3.9, -4], d = -4. The native solver reports `Optimal`
 /// at the unconstrained optimum x = (1, 0.025), where the row's value is -1.025e308 (it must be >= 0: the
 /// answer is x1 = -1). The second input, with bounds, is the row -x0 - 1e308 x1 - 0.9 x2 + 0.5 x3 >=
-/// -1e308 (x1 <= 1 to rounding) answered with x1 = 1.47. Open: the solver and its answer check (not the
-/// audit). Inputs: `fuzz/found/problem_bytes/active_set_inequality_at_1e308_ignored*.bin`.
+/// -1e308 (x1 <= 1 to rounding) answered with x1 = 1.47. The front end's answer check let it through: the
+/// row's 1-norm overflowed to an infinite allowance. It now weighs the row divided by its largest entry.
+/// Inputs: `fuzz/found/problem_bytes/active_set_inequality_at_1e308_ignored*.bin`.
 #[test]
-#[ignore = "open: the native solver ignores a row with entries -1e308 (issue 16 §2.1)"]
 fn found_active_set_ignores_an_inequality_at_1e308() {
     check_problem_bytes(&[81, 3, 0, 0, 254, 254, 255, 247, 255, 247]).unwrap();
     check_problem_bytes(&[
@@ -278,11 +278,10 @@ fn found_active_set_ignores_an_inequality_at_1e308() {
 
 /// Found by the `problem_bytes` target's long run: four variables, C of entries -4 and -1.43 (one of
 /// 1e-310), three inequalities of entries 1e-160, one equality [-4, 1e-160, -1e308, -1e308] x = 1e-160.
-/// The Clarabel backend reports `Optimal` with x2 + x3 = -0.24, the equality off by 2.4e307. Open: the
-/// Clarabel backend and its answer check. Input:
+/// The Clarabel backend reports `Optimal` with x2 + x3 = -0.24, the equality off by 2.4e307, which the
+/// answer check let through for the same overflowed norm. Input:
 /// `fuzz/found/problem_bytes/clarabel_equality_at_1e308_violated.bin`.
 #[test]
-#[ignore = "open: the Clarabel backend calls a violated equality at 1e308 optimal (issue 16 §2.1)"]
 fn found_clarabel_violates_an_equality_at_1e308() {
     check_problem_bytes(&[
         123, 252, 0, 0, 0, 0, 0, 0, 0, 77, 77, 77, 77, 77, 77, 77, 128, 255, 255, 255, 255, 255,

@@ -13,7 +13,9 @@
 //! with tol = 1000 [`Settings::feasibility_tolerance`](crate::Settings) (`CHECK_MARGIN`, see `Solver`).
 //! The solver's own test is
 //! b_i - a_i z <= tol (||a_i||_2 + |b_i|); the 1-norm is at least the 2-norm and the second term is the
-//! rounding of evaluating a_i z in another order, so an answer the solver proved passes.
+//! rounding of evaluating a_i z in another order, so an answer the solver proved passes. A row that is not
+//! met exactly is weighed divided by its largest entry (of a_i and b_i): both sides of the test scale with
+//! the row, and on the scaled row no norm overflows to an infinite allowance that would pass any residual.
 
 use faer::{ColRef, MatRef};
 
@@ -148,14 +150,28 @@ impl AnswerCheck {
             if r.abs() <= (tol + rounding) * b {
                 continue;
             }
-            let (mut norm, mut mag) = (0.0, 0.0);
+            // The row divided by its largest entry (of a_i and b_i): the test is homogeneous of degree one
+            // in (a_i, b_i), and on the scaled row neither the norm nor the magnitude can overflow, where
+            // on the caller's an entry near f64::MAX gave an infinite allowance that passed any residual.
+            let big = (0..m.ncols()).fold(b, |acc, j| acc.max(m[(i, j)].abs()));
+            let scale = if big > 0.0 && big.is_finite() {
+                big
+            } else {
+                1.0
+            };
+            let (bs, rhs_s) = (b / scale, rhs[i] / scale);
+            let (mut value, mut norm, mut mag) = (0.0, 0.0, 0.0);
             for j in 0..m.ncols() {
-                let a = m[(i, j)];
+                let a = m[(i, j)] / scale;
+                value += a * z[j];
                 norm += a.abs();
                 mag += (a * z[j]).abs();
             }
-            let allowed = tol * (norm + b) + rounding * (mag + b);
-            if allowed.is_nan() || r.abs() > allowed {
+            let rs = value - rhs_s;
+            let excess = if equality { rs.abs() } else { -rs };
+            let allowed = tol * (norm + bs) + rounding * (mag + bs);
+            // (Written so that a NaN fails.)
+            if excess.is_nan() || allowed.is_nan() || excess > allowed {
                 return false;
             }
         }
