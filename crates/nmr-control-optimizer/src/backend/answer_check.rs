@@ -13,10 +13,13 @@
 //! with tol = 1000 [`Settings::feasibility_tolerance`](crate::Settings) (`CHECK_MARGIN`, see `Solver`).
 //! The solver's own test is
 //! b_i - a_i z <= tol (||a_i||_2 + |b_i|); the 1-norm is at least the 2-norm and the second term is the
-//! rounding of evaluating a_i z in another order, so an answer the solver proved passes.
+//! rounding of evaluating a_i z in another order, so an answer the solver proved passes. A row that is not
+//! met exactly is weighed divided by its largest entry (of a_i and b_i): both sides of the test scale with
+//! the row, and on the scaled row no norm overflows to an infinite allowance that would pass any residual.
 
 use faer::{ColRef, MatRef};
 
+use super::active_set::Vouched;
 use super::conditioning::SAFE_MAX;
 use crate::{ProblemRef, Solution};
 
@@ -48,19 +51,19 @@ impl AnswerCheck {
         tol: f64,
         first: bool,
     ) -> bool {
-        self.holds_but_a(p, sol, tol, first)
-            && (!first || max_abs(p.c) <= SAFE_MAX)
-            && self.rows_hold(p.a, p.b, sol.x.as_ref(), tol, false)
+        self.holds_vouched(p, sol, tol, first, Vouched::Nothing)
     }
 
-    /// [`holds`](Self::holds) without the two parts that read A and C: the rows of A, and (`first`) C's
-    /// range. For a backend that has shown those itself (the native solver's last scan, `rows_verified`).
-    pub(crate) fn holds_but_a(
+    /// [`holds`](Self::holds) without the parts that a backend has shown itself (the native solver's end,
+    /// [`ActiveSetSolver::verified`](super::ActiveSetSolver)): with [`Vouched::RowsOfA`] the rows of A and
+    /// (`first`) C's range are not read again, with [`Vouched::Everything`] nor are E and the bounds.
+    pub(crate) fn holds_vouched(
         &mut self,
         p: &ProblemRef<'_>,
         sol: &Solution,
         tol: f64,
         first: bool,
+        vouched: Vouched,
     ) -> bool {
         let z = sol.x.as_ref();
         if !sol.objective.is_finite() || z.nrows() != p.num_columns() {
@@ -73,6 +76,9 @@ impl AnswerCheck {
         // feasibility stands; the rows are evaluated again only when some entry is beyond it.
         if first && max_abs(col_as_mat(p.d)) > SAFE_MAX {
             return false;
+        }
+        if vouched == Vouched::Everything {
+            return true;
         }
         let bound_ok = |lo: f64, hi: f64, v: f64| {
             // (Written so that a NaN fails.)
@@ -91,10 +97,11 @@ impl AnswerCheck {
                 .all(|(&v, (&l, &h))| bound_ok(l, h, v)),
             _ => (0..z.nrows()).all(|j| bound_ok(p.lower[j], p.upper[j], z[j])),
         };
-        if !bounds_hold {
+        if !bounds_hold || !self.rows_hold(p.e, p.f, z, tol, true) {
             return false;
         }
-        self.rows_hold(p.e, p.f, z, tol, true)
+        vouched == Vouched::RowsOfA
+            || ((!first || max_abs(p.c) <= SAFE_MAX) && self.rows_hold(p.a, p.b, z, tol, false))
     }
 
     /// Whether every row of m z >= rhs (`equality`: m z = rhs) holds to the tolerance above. The residuals
@@ -143,14 +150,28 @@ impl AnswerCheck {
             if r.abs() <= (tol + rounding) * b {
                 continue;
             }
-            let (mut norm, mut mag) = (0.0, 0.0);
+            // The row divided by its largest entry (of a_i and b_i): the test is homogeneous of degree one
+            // in (a_i, b_i), and on the scaled row neither the norm nor the magnitude can overflow, where
+            // on the caller's an entry near f64::MAX gave an infinite allowance that passed any residual.
+            let big = (0..m.ncols()).fold(b, |acc, j| acc.max(m[(i, j)].abs()));
+            let scale = if big > 0.0 && big.is_finite() {
+                big
+            } else {
+                1.0
+            };
+            let (bs, rhs_s) = (b / scale, rhs[i] / scale);
+            let (mut value, mut norm, mut mag) = (0.0, 0.0, 0.0);
             for j in 0..m.ncols() {
-                let a = m[(i, j)];
+                let a = m[(i, j)] / scale;
+                value += a * z[j];
                 norm += a.abs();
                 mag += (a * z[j]).abs();
             }
-            let allowed = tol * (norm + b) + rounding * (mag + b);
-            if allowed.is_nan() || r.abs() > allowed {
+            let rs = value - rhs_s;
+            let excess = if equality { rs.abs() } else { -rs };
+            let allowed = tol * (norm + bs) + rounding * (mag + bs);
+            // (Written so that a NaN fails.)
+            if excess.is_nan() || allowed.is_nan() || excess > allowed {
                 return false;
             }
         }

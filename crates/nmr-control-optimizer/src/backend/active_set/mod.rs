@@ -93,6 +93,8 @@ mod verify;
 mod warm_start;
 mod workspace;
 
+pub(crate) use verify::Vouched;
+
 use crate::{Constraint, Error, ProblemRef, Settings, Solution, Status};
 use constraints::ConstraintId;
 use objective::ObjectiveFactor;
@@ -175,6 +177,8 @@ pub struct ActiveSetSolver {
     /// since, by a scan in y or the polish's candidate), for the answer's check (`verify`).
     scan_x: Vec<f64>,
     scan_x_valid: bool,
+    /// Whether the active constraints passed the exit's test at scan_x (`verify`; reset by every scan).
+    face_verified: bool,
     /// Whether any variable has a finite bound (else the scan skips them).
     has_bounds: bool,
     /// E row-major (me x n), f (possibly replaced by a least-squares compromise), row norms.
@@ -244,6 +248,7 @@ impl ActiveSetSolver {
         }
         self.a_scan = AScan::NotYet;
         self.scan_x_valid = false;
+        self.face_verified = false;
         let (n, ma, me) = (self.n, self.ma, self.me);
         out.reset(n, ma, me);
         self.iterations = 0;
