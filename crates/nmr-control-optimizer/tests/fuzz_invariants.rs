@@ -290,3 +290,22 @@ fn found_clarabel_violates_an_equality_at_1e308() {
     ])
     .unwrap();
 }
+
+/// Found when the long run's new corpus met the invariant checks made relative to the data: three inputs
+/// (a rank-one C, an inequality right-hand side of 1e155, an equality row [1e300, 1e-160, -4], tiny bounds)
+/// on which the debug-build check after an add finds an active constraint not tight (n . x - rhs of
+/// -3e141 against a row of norm 1e300). Open: in a debug build the solver's invariant check panics inside
+/// the solve; run with `-- --ignored`. Inputs: `fuzz/found/problem_bytes/active_set_not_tight_*.bin`.
+#[test]
+#[ignore = "open: the active-set debug invariant fires on these inputs"]
+fn found_active_constraint_not_tight_at_1e300() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/found/problem_bytes");
+    for name in [
+        "active_set_not_tight_21117f7a.bin",
+        "active_set_not_tight_9045ac0b.bin",
+        "active_set_not_tight_c334929f.bin",
+    ] {
+        let bytes = std::fs::read(dir.join(name)).unwrap();
+        check_problem_bytes(&bytes).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+}
