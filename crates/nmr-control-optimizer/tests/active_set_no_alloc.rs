@@ -3,7 +3,6 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 mod common;
 
@@ -15,14 +14,15 @@ use nmr_control_optimizer::{Problem, Settings, Solution, Solver, Status};
 /// allocate at any time, e.g. to print the test's name, and must not be counted).
 struct Counting;
 
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+// Per thread, the switch and the count: the tests of this binary run in parallel.
 thread_local! {
     static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
 }
 
 fn note() {
     if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        let _ = ALLOCS.try_with(|n| n.set(n.get() + 1));
     }
 }
 
@@ -80,7 +80,7 @@ fn repeated_solves_do_not_allocate() {
         let mut solver = Solver::new(settings).unwrap();
         let mut sol = Solution::default();
         solver.solve(problems[0].as_ref(), &mut sol).unwrap();
-        let before = ALLOCS.load(Ordering::SeqCst);
+        let before = ALLOCS.with(|n| n.get());
         let mut optimal = 0;
         COUNTING.with(|c| c.set(true));
         for p in &problems {
@@ -88,7 +88,7 @@ fn repeated_solves_do_not_allocate() {
             optimal += usize::from(sol.status == Status::Optimal);
         }
         COUNTING.with(|c| c.set(false));
-        let after = ALLOCS.load(Ordering::SeqCst);
+        let after = ALLOCS.with(|n| n.get());
         assert_eq!(
             after - before,
             0,
@@ -162,14 +162,14 @@ fn switching_the_factor_path_at_one_size_does_not_allocate() {
     let mut sol = Solution::default();
     solver.solve(problems[0].as_ref(), &mut sol).unwrap();
     let mut statuses = Vec::with_capacity(problems.len());
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = ALLOCS.with(|n| n.get());
     COUNTING.with(|c| c.set(true));
     for p in &problems {
         solver.solve(p.as_ref(), &mut sol).unwrap();
         statuses.push(sol.status);
     }
     COUNTING.with(|c| c.set(false));
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = ALLOCS.with(|n| n.get());
     assert_eq!(after - before, 0, "{} allocations", after - before);
     assert!(
         statuses.iter().all(|s| *s == Status::Optimal),
@@ -209,7 +209,7 @@ fn moving_between_coordinate_systems_at_one_size_does_not_allocate() {
             solver.solve(bounded.as_ref(), &mut sol).unwrap();
         }
         let mut statuses = Vec::with_capacity(8);
-        let before = ALLOCS.load(Ordering::SeqCst);
+        let before = ALLOCS.with(|n| n.get());
         COUNTING.with(|c| c.set(true));
         for solver in &mut solvers {
             for p in [&free, &bounded, &free, &free] {
@@ -218,7 +218,7 @@ fn moving_between_coordinate_systems_at_one_size_does_not_allocate() {
             }
         }
         COUNTING.with(|c| c.set(false));
-        let after = ALLOCS.load(Ordering::SeqCst);
+        let after = ALLOCS.with(|n| n.get());
         assert_eq!(after - before, 0, "mc={mc}: {} allocations", after - before);
         assert!(
             statuses.iter().all(|s| s.0 == Status::Optimal),
